@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.18)
+project(uvs VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(UVS_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(UVS_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+# Every dependency is a Debian package (scripts/install-deps), found, never fetched.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+# ---- core: the mathematics of shared/spec/adaptive-law.md, no files, no solvers
+add_library(uvs_core
+  core/robot.cpp core/camera.cpp core/features.cpp core/law.cpp core/inspect.cpp)
+target_include_directories(uvs_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(uvs_core PUBLIC Eigen3::Eigen)
+
+# ---- io: TOML, CSV, JSON; the scenario presets compiled in
+file(GLOB UVS_PRESETS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/*.toml)
+set(UVS_PRESETS_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/presets_data.cpp)
+add_custom_command(
+  OUTPUT ${UVS_PRESETS_CPP}
+  COMMAND ${CMAKE_COMMAND} -DPRESET_DIR=${CMAKE_CURRENT_SOURCE_DIR}/scenarios -DOUTPUT=${UVS_PRESETS_CPP}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedPresets.cmake
+  DEPENDS ${UVS_PRESETS} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedPresets.cmake
+  COMMENT "Embedding scenario presets" VERBATIM)
+add_library(uvs_io io/scenario_io.cpp io/atomic_file.cpp io/json_io.cpp ${UVS_PRESETS_CPP})
+target_link_libraries(uvs_io PUBLIC uvs_core PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+
+# ---- cli: the uvs executable
+add_executable(uvs cli/main.cpp)
+target_link_libraries(uvs PRIVATE uvs_io uvs_core CLI11::CLI11)
+
+if(UVS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(UVS_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  endif()
+endif()

@@ -1,0 +1,106 @@
+// A scenario as plain, validated data (shared/spec/files.md). io/ fills it from TOML; core
+// and the modules above it only read it. Nothing here knows about files.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/camera.hpp"
+#include "core/features.hpp"
+#include "core/law.hpp"
+#include "core/robot.hpp"
+
+namespace uvs {
+
+/// The true camera: makes the measurements; the controller never reads it.
+struct CameraSpec {
+  Intrinsics K;
+  Matrix3d R = Matrix3d::Identity();  ///< base -> camera
+  Vector3d t = Vector3d::Zero();      ///< base origin in the camera frame (m)
+  bool orthonormalize = false;
+  bool has_image_size = false;
+  int width = 0, height = 0;          ///< px
+  Vector12d Theta() const { return ThetaFromMatrix(ProjectionMatrix(K, R, t)); }
+};
+
+/// The initial estimate that gives theta-hat(0): either K, R, t or theta directly.
+struct EstimateSpec {
+  bool from_theta = false;
+  Intrinsics K;
+  Matrix3d R = Matrix3d::Identity();
+  Vector3d t = Vector3d(0.0, 0.0, 1.0);
+  bool t_given = false;
+  bool orthonormalize = false;
+  Vector12d theta = Vector12d::Zero();
+  Vector12d Theta() const {
+    return from_theta ? theta : ThetaFromMatrix(ProjectionMatrix(K, R, t));
+  }
+};
+
+struct TaskSpec {
+  VectorNd q0, dq0;
+  VectorNd desired_q;                          ///< always set after loading
+  std::optional<Eigen::VectorXd> desired_pixels;  ///< when the file gave pixels (2p)
+  double desired_residual_px = 0.0;            ///< fit residual when desired_pixels was given
+};
+
+/// One recorded instant for history = "offline": the joint angles and every point's pixel.
+struct ImageSample {
+  double t = 0.0;
+  VectorNd q;
+  Eigen::VectorXd pixels;  ///< 2p: u1 v1 u2 v2 ...
+};
+
+enum class HistoryMode { kCurrent, kRecorded, kOffline };
+
+struct AdaptationSpec {
+  HistoryMode history = HistoryMode::kCurrent;
+  double record_period = 0.1;  ///< s
+  int record_max = 20;
+  std::vector<ImageSample> samples;
+};
+
+enum class SimMode { kContinuous, kSampled };
+enum class VelocitySource { kExact, kDifference };
+
+struct SimSpec {
+  double duration = 20.0;       ///< s
+  double output_period = 0.01;  ///< s
+  SimMode mode = SimMode::kContinuous;
+  double sample_period = 0.002;  ///< s, camera
+  double joint_period = 0.0;     ///< s, 0 = continuous joint loop
+  VelocitySource velocity = VelocitySource::kExact;
+  int delay_samples = 0;
+  double rtol = 1e-8;
+  double atol = 1e-10;
+  double converged_px = 1.0;
+  bool stop_on_convergence = false;
+};
+
+struct NoiseSpec {
+  double pixel_sigma = 0.0;  ///< px
+  bool quantize = false;
+  unsigned long long seed = 1;
+};
+
+struct Scenario {
+  std::string name, description;
+  std::string robot_preset;  ///< empty when the chain was given as [[robot.links]]
+  RobotModel robot;
+  bool has_camera = false;
+  CameraSpec camera;
+  bool has_estimate = false;
+  EstimateSpec estimate;
+  Features features;
+  bool has_task = false;
+  TaskSpec task;
+  bool has_gains = false;
+  Gains gains;
+  AdaptationSpec adaptation;
+  SimSpec sim;
+  NoiseSpec noise;
+  std::vector<std::string> warnings;  ///< accepted with a warning (orthonormalized R, ...)
+};
+
+}  // namespace uvs

@@ -1,0 +1,786 @@
+#include "io/scenario_io.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <Eigen/Eigenvalues>
+#include <toml++/toml.h>
+
+#include "io/presets_data.hpp"
+
+namespace uvs {
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Reading typed values with file/line/key in every error.
+
+std::string Shorten(std::string s, std::size_t max = 80) {
+  for (char& c : s)
+    if (c == '\n') c = ' ';
+  if (s.size() > max) s = s.substr(0, max - 3) + "...";
+  return s;
+}
+
+std::string Describe(const toml::node& n) {
+  std::ostringstream os;
+  n.visit([&os](auto&& v) {
+    using T = std::decay_t<decltype(v)>;
+    if constexpr (std::is_same_v<T, toml::table>) {
+      os << "a table";
+    } else if constexpr (std::is_same_v<T, toml::array>) {
+      os << v;
+    } else if constexpr (std::is_same_v<T, toml::value<std::string>>) {
+      os << '"' << v.get() << '"';
+    } else {
+      os << v;
+    }
+  });
+  return Shorten(os.str());
+}
+
+std::string Num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+class Reader {
+ public:
+  Reader(std::string file, std::set<std::string> overridden)
+      : file_(std::move(file)), overridden_(std::move(overridden)) {}
+
+  [[noreturn]] void Fail(const toml::node* at, const std::string& key, const std::string& expected,
+                         const std::string& found) const {
+    // A value given by --set has no line in the file: say where it came from instead.
+    for (const std::string& o : overridden_) {
+      if (key == o || key.rfind(o + ".", 0) == 0 || key.rfind(o + "[", 0) == 0)
+        throw InputError("--set " + o, 0, key, expected, found);
+    }
+    const int line = at ? static_cast<int>(at->source().begin.line) : 0;
+    throw InputError(file_, line, key, expected, found);
+  }
+
+  static std::string Join(const std::string& section, const std::string& key) {
+    return section.empty() ? key : section + "." + key;
+  }
+
+  void CheckKeys(const toml::table& t, const std::string& section,
+                 const std::set<std::string>& allowed) const {
+    for (auto&& [k, v] : t) {
+      if (!allowed.count(std::string(k.str()))) {
+        std::string list;
+        for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        Fail(&v, Join(section, std::string(k.str())), "one of the keys " + list,
+             "unknown key '" + std::string(k.str()) + "'");
+      }
+    }
+  }
+
+  const toml::table* Table(const toml::table& t, const std::string& section, const char* key,
+                           bool required) const {
+    const toml::node* n = t.get(key);
+    if (!n) {
+      if (required) Fail(&t, Join(section, key), "a table [" + Join(section, key) + "]", "none");
+      return nullptr;
+    }
+    if (!n->is_table()) Fail(n, Join(section, key), "a table", Describe(*n));
+    return n->as_table();
+  }
+
+  double NumberOf(const toml::node& n, const std::string& key,
+                  const std::string& expected = "a finite number") const {
+    if (!n.is_number()) Fail(&n, key, expected, Describe(n));
+    const double v = n.value<double>().value();
+    if (!std::isfinite(v)) Fail(&n, key, expected, Describe(n));
+    return v;
+  }
+
+  /// A number; a missing key gives `def`, or an error when def is empty.
+  double Number(const toml::table& t, const std::string& section, const char* key,
+                std::optional<double> def, const std::string& expected = "a finite number") const {
+    const toml::node* n = t.get(key);
+    if (!n) {
+      if (!def) Fail(&t, Join(section, key), expected, "no value (required)");
+      return *def;
+    }
+    return NumberOf(*n, Join(section, key), expected);
+  }
+
+  double Positive(const toml::table& t, const std::string& section, const char* key,
+                  std::optional<double> def) const {
+    const double v = Number(t, section, key, def, "a number > 0");
+    if (!(v > 0.0)) Fail(t.get(key), Join(section, key), "a number > 0", Num(v));
+    return v;
+  }
+
+  double NonNegative(const toml::table& t, const std::string& section, const char* key,
+                     std::optional<double> def) const {
+    const double v = Number(t, section, key, def, "a number >= 0");
+    if (!(v >= 0.0)) Fail(t.get(key), Join(section, key), "a number >= 0", Num(v));
+    return v;
+  }
+
+  long long Integer(const toml::table& t, const std::string& section, const char* key,
+                    long long def, long long min) const {
+    const toml::node* n = t.get(key);
+    const std::string expected = "an integer >= " + std::to_string(min);
+    if (!n) return def;
+    if (!n->is_integer()) Fail(n, Join(section, key), expected, Describe(*n));
+    const long long v = n->value<long long>().value();
+    if (v < min) Fail(n, Join(section, key), expected, std::to_string(v));
+    return v;
+  }
+
+  bool Bool(const toml::table& t, const std::string& section, const char* key, bool def) const {
+    const toml::node* n = t.get(key);
+    if (!n) return def;
+    if (!n->is_boolean()) Fail(n, Join(section, key), "true or false", Describe(*n));
+    return n->value<bool>().value();
+  }
+
+  std::string String(const toml::table& t, const std::string& section, const char* key,
+                     std::optional<std::string> def) const {
+    const toml::node* n = t.get(key);
+    if (!n) {
+      if (!def) Fail(&t, Join(section, key), "a string", "no value (required)");
+      return *def;
+    }
+    if (!n->is_string()) Fail(n, Join(section, key), "a string", Describe(*n));
+    return n->value<std::string>().value();
+  }
+
+  std::string Choice(const toml::table& t, const std::string& section, const char* key,
+                     const std::string& def, const std::vector<std::string>& choices) const {
+    std::string expected;
+    for (const std::string& c : choices) expected += (expected.empty() ? "" : " | ") + ('"' + c + '"');
+    const toml::node* n = t.get(key);
+    if (!n) return def;
+    if (!n->is_string()) Fail(n, Join(section, key), expected, Describe(*n));
+    const std::string v = n->value<std::string>().value();
+    for (const std::string& c : choices)
+      if (c == v) return v;
+    Fail(n, Join(section, key), expected, '"' + v + '"');
+  }
+
+  /// An array of `len` numbers (len < 0: any length >= 1).
+  Eigen::VectorXd Vector(const toml::node& n, const std::string& key, int len,
+                         const std::string& what = "") const {
+    const std::string expected =
+        (len >= 0 ? "an array of " + std::to_string(len) + " numbers" : "an array of numbers") +
+        (what.empty() ? "" : " (" + what + ")");
+    const toml::array* a = n.as_array();
+    if (!a) Fail(&n, key, expected, Describe(n));
+    if ((len >= 0 && static_cast<int>(a->size()) != len) || a->empty())
+      Fail(&n, key, expected, std::to_string(a->size()) + " values " + Describe(n));
+    Eigen::VectorXd v(a->size());
+    for (std::size_t i = 0; i < a->size(); ++i) v(i) = NumberOf((*a)[i], key, expected);
+    return v;
+  }
+
+  /// rows x cols numbers as an array of arrays (rows < 0: any count of rows).
+  Eigen::MatrixXd Matrix(const toml::node& n, const std::string& key, int rows, int cols,
+                         const std::string& what = "") const {
+    const std::string expected =
+        (rows >= 0 ? "a " + std::to_string(rows) + "x" + std::to_string(cols) + " array of arrays"
+                   : "an array of " + std::to_string(cols) + "-number arrays") +
+        (what.empty() ? "" : " (" + what + ")");
+    const toml::array* a = n.as_array();
+    if (!a) Fail(&n, key, expected, Describe(n));
+    if ((rows >= 0 && static_cast<int>(a->size()) != rows) || a->empty())
+      Fail(&n, key, expected, std::to_string(a->size()) + " rows " + Describe(n));
+    Eigen::MatrixXd M(a->size(), cols);
+    for (std::size_t r = 0; r < a->size(); ++r) {
+      const toml::array* row = (*a)[r].as_array();
+      if (!row || static_cast<int>(row->size()) != cols)
+        Fail(&(*a)[r], key, expected, "row " + std::to_string(r + 1) + " = " + Describe((*a)[r]));
+      for (int c = 0; c < cols; ++c) M(r, c) = NumberOf((*row)[c], key, expected);
+    }
+    return M;
+  }
+
+  Matrix3d Rotation(const toml::table& t, const std::string& section, bool orthonormalize,
+                    std::vector<std::string>* warnings) const {
+    const toml::node* n = t.get("R");
+    const std::string key = Join(section, "R");
+    if (!n) Fail(&t, key, "a 3x3 rotation matrix", "no value (required)");
+    Matrix3d R = Matrix(*n, key, 3, 3, "a rotation");
+    std::string why;
+    if (!IsRotation(R, 1e-9, &why)) {
+      if (!orthonormalize || !R.allFinite() || std::abs(R.determinant()) < 1e-6)
+        Fail(n, key, "an orthonormal rotation with det +1 (or " + section + ".orthonormalize = true)",
+             why);
+      const Matrix3d Rn = NearestRotation(R);
+      warnings->push_back(file_ + ":" + std::to_string(n->source().begin.line) + ": " + key +
+                          " replaced by the nearest rotation (" + why + ")");
+      R = Rn;
+    }
+    return R;
+  }
+
+  const std::string& file() const { return file_; }
+
+ private:
+  std::string file_;
+  std::set<std::string> overridden_;
+};
+
+bool IsSpd(const Eigen::MatrixXd& M, std::string* why) {
+  const double scale = M.cwiseAbs().maxCoeff();
+  if ((M - M.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale) {
+    *why = "a non-symmetric matrix";
+    return false;
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
+  const double lmin = es.eigenvalues().minCoeff();
+  if (!(lmin > 0.0)) {
+    *why = "smallest eigenvalue " + Num(lmin);
+    return false;
+  }
+  return true;
+}
+
+std::string ExpectedLength(const char* what, int len) {
+  return std::string("an array of ") + std::to_string(len) + " numbers (" + what + ")";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sections.
+
+void ReadRobot(const Reader& rd, const toml::table& t, Scenario* s) {
+  rd.CheckKeys(t, "robot", {"preset", "links", "tool", "armature", "gravity", "convention", "name"});
+  const toml::node* preset = t.get("preset");
+  const toml::node* links = t.get("links");
+  if (preset && links)
+    rd.Fail(links, "robot.links", "either robot.preset or [[robot.links]], not both", "both");
+  if (!preset && !links)
+    rd.Fail(&t, "robot.preset", "a robot preset name or [[robot.links]]", "neither");
+  RobotModel& m = s->robot;
+  if (preset) {
+    const std::string name = rd.String(t, "robot", "preset", std::nullopt);
+    if (!MakeRobotPreset(name, &m)) {
+      std::string list;
+      for (const std::string& p : RobotPresetNames()) list += (list.empty() ? "" : ", ") + p;
+      rd.Fail(preset, "robot.preset", "one of " + list, '"' + name + '"');
+    }
+    s->robot_preset = name;
+    if (t.get("tool") || t.get("convention"))
+      rd.Fail(t.get("tool") ? t.get("tool") : t.get("convention"), "robot.preset",
+              "tool and convention only with [[robot.links]]", "a preset");
+  } else {
+    m = RobotModel{};
+    m.name = rd.String(t, "robot", "name", std::string("custom"));
+    const std::string conv =
+        rd.Choice(t, "robot", "convention", "modified", {"modified", "standard"});
+    m.convention = conv == "modified" ? DhConvention::kModified : DhConvention::kStandard;
+    const toml::array* arr = links->as_array();
+    if (!arr || arr->empty() || !arr->is_array_of_tables())
+      rd.Fail(links, "robot.links", "an array of tables [[robot.links]]", Describe(*links));
+    if (static_cast<int>(arr->size()) > kMaxJoints)
+      rd.Fail(links, "robot.links", "at most " + std::to_string(kMaxJoints) + " links",
+              std::to_string(arr->size()));
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      const toml::table& lt = *(*arr)[i].as_table();
+      const std::string sec = "robot.links[" + std::to_string(i + 1) + "]";
+      rd.CheckKeys(lt, sec, {"alpha", "a", "d", "offset", "m", "com", "inertia", "Jm", "gear"});
+      Link L;
+      L.alpha = rd.Number(lt, sec, "alpha", std::nullopt);
+      L.a = rd.Number(lt, sec, "a", std::nullopt);
+      L.d = rd.Number(lt, sec, "d", std::nullopt);
+      L.offset = rd.Number(lt, sec, "offset", 0.0);
+      L.mass = rd.NonNegative(lt, sec, "m", std::nullopt);
+      if (const toml::node* c = lt.get("com")) L.com = rd.Vector(*c, sec + ".com", 3, "m, link frame");
+      if (const toml::node* I = lt.get("inertia")) {
+        const toml::array* ia = I->as_array();
+        if (ia && ia->size() == 3 && (*ia)[0].is_number()) {
+          L.inertia = rd.Vector(*I, sec + ".inertia", 3, "[Ixx, Iyy, Izz]").asDiagonal();
+        } else {
+          L.inertia = rd.Matrix(*I, sec + ".inertia", 3, 3, "[Ixx, Iyy, Izz] or 3x3 about the COM");
+        }
+        std::string why;
+        Eigen::SelfAdjointEigenSolver<Matrix3d> es(L.inertia);
+        if ((L.inertia - L.inertia.transpose()).cwiseAbs().maxCoeff() > 1e-12 * (1 + L.inertia.norm()) ||
+            es.eigenvalues().minCoeff() < -1e-12 * (1 + L.inertia.norm()))
+          rd.Fail(I, sec + ".inertia", "a symmetric positive semidefinite inertia", Describe(*I));
+      }
+      L.Jm = rd.NonNegative(lt, sec, "Jm", 0.0);
+      L.gear = rd.Number(lt, sec, "gear", 0.0);
+      m.links.push_back(L);
+    }
+    if (const toml::node* tool = t.get("tool")) {
+      if (!tool->is_table()) rd.Fail(tool, "robot.tool", "a table { R = 3x3, t = [x, y, z] }", Describe(*tool));
+      const toml::table& tt = *tool->as_table();
+      rd.CheckKeys(tt, "robot.tool", {"R", "t"});
+      if (tt.get("R")) m.tool_R = rd.Rotation(tt, "robot.tool", false, &s->warnings);
+      if (const toml::node* tv = tt.get("t")) m.tool_t = rd.Vector(*tv, "robot.tool.t", 3, "m");
+    }
+    m.Finalize();
+  }
+  m.armature = rd.Bool(t, "robot", "armature", false);
+  if (const toml::node* g = t.get("gravity")) m.gravity = rd.Vector(*g, "robot.gravity", 3, "m/s^2");
+  std::string why;
+  if (!ValidateRobotModel(m, &why)) rd.Fail(&t, "robot", "a valid chain", why);
+}
+
+void ReadFeatures(const Reader& rd, const toml::table& t, Scenario* s) {
+  rd.CheckKeys(t, "features", {"points"});
+  const toml::node* n = t.get("points");
+  if (!n) rd.Fail(&t, "features.points", "at least 3 tool-frame points [[x, y, z], ...]", "none");
+  const Eigen::MatrixXd P = rd.Matrix(*n, "features.points", -1, 3, "tool-frame offsets, m");
+  if (P.rows() < 3 || P.rows() > kMaxPoints)
+    rd.Fail(n, "features.points", "3 to " + std::to_string(kMaxPoints) + " points",
+            std::to_string(P.rows()) + " points");
+  s->features.points.clear();
+  for (int i = 0; i < P.rows(); ++i) s->features.points.push_back(P.row(i).transpose());
+}
+
+void ReadIntrinsics(const Reader& rd, const toml::table& t, const std::string& sec, Intrinsics* k) {
+  k->au = rd.Positive(t, sec, "au", std::nullopt);
+  k->av = rd.Positive(t, sec, "av", std::nullopt);
+  k->u0 = rd.Number(t, sec, "u0", std::nullopt);
+  k->v0 = rd.Number(t, sec, "v0", std::nullopt);
+  k->skew = rd.Number(t, sec, "skew", 0.0);
+}
+
+void ReadCamera(const Reader& rd, const toml::table& t, Scenario* s) {
+  rd.CheckKeys(t, "camera", {"au", "av", "u0", "v0", "skew", "R", "t", "orthonormalize", "image_size"});
+  CameraSpec& c = s->camera;
+  ReadIntrinsics(rd, t, "camera", &c.K);
+  c.orthonormalize = rd.Bool(t, "camera", "orthonormalize", false);
+  c.R = rd.Rotation(t, "camera", c.orthonormalize, &s->warnings);
+  const toml::node* tn = t.get("t");
+  if (!tn) rd.Fail(&t, "camera.t", "an array of 3 numbers (m)", "no value (required)");
+  c.t = rd.Vector(*tn, "camera.t", 3, "m");
+  if (const toml::node* is = t.get("image_size")) {
+    const Eigen::VectorXd v = rd.Vector(*is, "camera.image_size", 2, "[width, height] px");
+    if (!(v(0) >= 1 && v(1) >= 1) || v(0) != std::floor(v(0)) || v(1) != std::floor(v(1)))
+      rd.Fail(is, "camera.image_size", "two positive whole numbers [width, height]", Describe(*is));
+    c.has_image_size = true;
+    c.width = static_cast<int>(v(0));
+    c.height = static_cast<int>(v(1));
+  }
+  s->has_camera = true;
+}
+
+void ReadEstimate(const Reader& rd, const toml::table& t, Scenario* s) {
+  rd.CheckKeys(t, "estimate", {"au", "av", "u0", "v0", "skew", "R", "t", "orthonormalize", "theta"});
+  EstimateSpec& e = s->estimate;
+  if (const toml::node* th = t.get("theta")) {
+    for (const char* k : {"au", "av", "u0", "v0", "skew", "R", "t", "orthonormalize"})
+      if (t.get(k))
+        rd.Fail(t.get(k), std::string("estimate.") + k,
+                "either estimate.theta or the intrinsics and R, not both", "both");
+    e.from_theta = true;
+    e.theta = rd.Vector(*th, "estimate.theta", 12, "the 3x4 matrix, row-major");
+    if (e.theta.segment<3>(8).norm() == 0.0)
+      rd.Fail(th, "estimate.theta", "a projection matrix with a nonzero m3-bar", Describe(*th));
+  } else {
+    ReadIntrinsics(rd, t, "estimate", &e.K);
+    e.orthonormalize = rd.Bool(t, "estimate", "orthonormalize", false);
+    e.R = rd.Rotation(t, "estimate", e.orthonormalize, &s->warnings);
+    if (const toml::node* tn = t.get("t")) {
+      e.t = rd.Vector(*tn, "estimate.t", 3, "m");
+      e.t_given = true;
+    } else {
+      e.t = Vector3d(0.0, 0.0, 1.0);
+      s->warnings.push_back(rd.file() + ": estimate.t not given: (0, 0, 1) m is used");
+    }
+  }
+  s->has_estimate = true;
+}
+
+VectorNd JointVector(const Reader& rd, const toml::node& n, const std::string& key, int len) {
+  return rd.Vector(n, key, len, "one per joint, n = " + std::to_string(len));
+}
+
+void ReadTask(const Reader& rd, const toml::table& t, Scenario* s) {
+  rd.CheckKeys(t, "task", {"q0", "dq0", "desired_q", "desired_pixels"});
+  const int n = s->robot.n(), p = s->features.p();
+  TaskSpec& k = s->task;
+  const toml::node* q0 = t.get("q0");
+  if (!q0) rd.Fail(&t, "task.q0", ExpectedLength("rad, one per joint", n), "no value (required)");
+  k.q0 = JointVector(rd, *q0, "task.q0", n);
+  k.dq0 = VectorNd::Zero(n);
+  if (const toml::node* d = t.get("dq0")) k.dq0 = JointVector(rd, *d, "task.dq0", n);
+  const toml::node* dq = t.get("desired_q");
+  const toml::node* dp = t.get("desired_pixels");
+  if (dq && dp) rd.Fail(dp, "task.desired_pixels", "exactly one of desired_q / desired_pixels", "both");
+  if (!dq && !dp) rd.Fail(&t, "task.desired_q", "exactly one of desired_q / desired_pixels", "neither");
+  if (dq) k.desired_q = JointVector(rd, *dq, "task.desired_q", n);
+  if (dp) {
+    const Eigen::MatrixXd P = rd.Matrix(*dp, "task.desired_pixels", p, 2, "one [u, v] per point");
+    Eigen::VectorXd px(2 * p);
+    for (int i = 0; i < p; ++i) px.segment<2>(2 * i) = P.row(i).transpose();
+    k.desired_pixels = px;
+  }
+  s->has_task = true;
+}
+
+void ReadGains(const Reader& rd, const toml::table& t, Scenario* s) {
+  rd.CheckKeys(t, "gains", {"Kp", "Kv", "K1", "K2"});
+  const int n = s->robot.n();
+  Gains& g = s->gains;
+  std::string why;
+  const toml::node* kp = t.get("Kp");
+  if (!kp) rd.Fail(&t, "gains.Kp", "a number or a 2x2 SPD matrix", "no value (required)");
+  if (kp->is_number()) {
+    const double v = rd.NumberOf(*kp, "gains.Kp");
+    if (v < 0.0) rd.Fail(kp, "gains.Kp", "a positive number (or 0)", Describe(*kp));
+    g.Kp = v * Eigen::Matrix2d::Identity();
+    if (v == 0.0) s->warnings.push_back(rd.file() + ": gains.Kp = 0: the image error is not fed back");
+  } else {
+    g.Kp = rd.Matrix(*kp, "gains.Kp", 2, 2, "symmetric positive definite");
+    if (!IsSpd(g.Kp, &why)) rd.Fail(kp, "gains.Kp", "a symmetric positive-definite 2x2 matrix", why);
+  }
+  const toml::node* kv = t.get("Kv");
+  if (!kv) rd.Fail(&t, "gains.Kv", "a number, an n-vector or an n x n SPD matrix", "no value (required)");
+  if (kv->is_number()) {
+    const double v = rd.NumberOf(*kv, "gains.Kv");
+    if (!(v > 0.0)) rd.Fail(kv, "gains.Kv", "a positive number", Describe(*kv));
+    g.Kv = v * MatrixNd::Identity(n, n);
+  } else if (kv->is_array() && kv->as_array()->size() > 0 && (*kv->as_array())[0].is_number()) {
+    const Eigen::VectorXd d = rd.Vector(*kv, "gains.Kv", n, "the diagonal, n = " + std::to_string(n));
+    if (!(d.minCoeff() > 0.0)) rd.Fail(kv, "gains.Kv", "positive diagonal entries", Describe(*kv));
+    g.Kv = d.asDiagonal();
+  } else {
+    const Eigen::MatrixXd K = rd.Matrix(*kv, "gains.Kv", n, n, "symmetric positive definite");
+    if (!IsSpd(K, &why)) rd.Fail(kv, "gains.Kv", "a symmetric positive-definite matrix", why);
+    g.Kv = K;
+  }
+  g.K1 = rd.Positive(t, "gains", "K1", std::nullopt);
+  g.K2 = rd.NonNegative(t, "gains", "K2", std::nullopt);
+  s->has_gains = true;
+}
+
+void ReadAdaptation(const Reader& rd, const toml::table* t, Scenario* s) {
+  AdaptationSpec& a = s->adaptation;
+  if (!t) return;
+  rd.CheckKeys(*t, "adaptation", {"history", "record_period", "record_max", "samples"});
+  const std::string h =
+      rd.Choice(*t, "adaptation", "history", "current", {"current", "recorded", "offline"});
+  a.history = h == "current" ? HistoryMode::kCurrent
+              : h == "recorded" ? HistoryMode::kRecorded : HistoryMode::kOffline;
+  a.record_period = rd.Positive(*t, "adaptation", "record_period", 0.1);
+  a.record_max = static_cast<int>(rd.Integer(*t, "adaptation", "record_max", 20, 1));
+  const toml::node* samples = t->get("samples");
+  if (a.history == HistoryMode::kOffline && !samples)
+    rd.Fail(t, "adaptation.samples", "[[adaptation.samples]] tables (history = \"offline\")", "none");
+  if (samples) {
+    if (a.history != HistoryMode::kOffline)
+      rd.Fail(samples, "adaptation.samples", "samples only with history = \"offline\"", '"' + h + '"');
+    const toml::array* arr = samples->as_array();
+    if (!arr || arr->empty() || !arr->is_array_of_tables())
+      rd.Fail(samples, "adaptation.samples", "an array of tables [[adaptation.samples]]", Describe(*samples));
+    const int n = s->robot.n(), p = s->features.p();
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      const toml::table& st = *(*arr)[i].as_table();
+      const std::string sec = "adaptation.samples[" + std::to_string(i + 1) + "]";
+      rd.CheckKeys(st, sec, {"q", "pixels"});
+      ImageSample smp;
+      const toml::node* q = st.get("q");
+      if (!q) rd.Fail(&st, sec + ".q", ExpectedLength("rad, one per joint", n), "no value (required)");
+      smp.q = JointVector(rd, *q, sec + ".q", n);
+      const toml::node* px = st.get("pixels");
+      if (!px) rd.Fail(&st, sec + ".pixels", "one [u, v] per point", "no value (required)");
+      const Eigen::MatrixXd P = rd.Matrix(*px, sec + ".pixels", p, 2, "one [u, v] per point");
+      smp.pixels.resize(2 * p);
+      for (int j = 0; j < p; ++j) smp.pixels.segment<2>(2 * j) = P.row(j).transpose();
+      a.samples.push_back(smp);
+    }
+  }
+}
+
+void ReadSim(const Reader& rd, const toml::table* t, Scenario* s) {
+  SimSpec& m = s->sim;
+  if (!t) return;
+  rd.CheckKeys(*t, "sim", {"duration", "output_period", "mode", "sample_period", "joint_period",
+                           "velocity", "delay_samples", "rtol", "atol", "converged_px",
+                           "stop_on_convergence"});
+  m.duration = rd.Positive(*t, "sim", "duration", 20.0);
+  m.output_period = rd.Positive(*t, "sim", "output_period", 0.01);
+  m.mode = rd.Choice(*t, "sim", "mode", "continuous", {"continuous", "sampled"}) == "continuous"
+               ? SimMode::kContinuous : SimMode::kSampled;
+  m.sample_period = rd.Positive(*t, "sim", "sample_period", 0.002);
+  m.joint_period = rd.NonNegative(*t, "sim", "joint_period", 0.0);
+  m.velocity = rd.Choice(*t, "sim", "velocity", "exact", {"exact", "difference"}) == "exact"
+                   ? VelocitySource::kExact : VelocitySource::kDifference;
+  m.delay_samples = static_cast<int>(rd.Integer(*t, "sim", "delay_samples", 0, 0));
+  m.rtol = rd.Positive(*t, "sim", "rtol", 1e-8);
+  m.atol = rd.Positive(*t, "sim", "atol", 1e-10);
+  m.converged_px = rd.Positive(*t, "sim", "converged_px", 1.0);
+  m.stop_on_convergence = rd.Bool(*t, "sim", "stop_on_convergence", false);
+  if (m.joint_period > 0.0) {
+    const double ratio = m.sample_period / m.joint_period;
+    if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio || std::round(ratio) < 1)
+      rd.Fail(t->get("joint_period"), "sim.joint_period",
+              "a period that divides sim.sample_period a whole number of times",
+              Num(m.joint_period) + " (sample_period " + Num(m.sample_period) + ")");
+  }
+  if (m.velocity == VelocitySource::kDifference && !(m.mode == SimMode::kSampled && m.joint_period > 0.0))
+    rd.Fail(t->get("velocity"), "sim.velocity",
+            "\"difference\" only with mode = \"sampled\" and joint_period > 0", "\"difference\"");
+}
+
+void ReadNoise(const Reader& rd, const toml::table* t, Scenario* s) {
+  NoiseSpec& z = s->noise;
+  if (!t) return;
+  rd.CheckKeys(*t, "noise", {"pixel_sigma", "quantize", "seed"});
+  z.pixel_sigma = rd.NonNegative(*t, "noise", "pixel_sigma", 0.0);
+  z.quantize = rd.Bool(*t, "noise", "quantize", false);
+  z.seed = static_cast<unsigned long long>(rd.Integer(*t, "noise", "seed", 1, 0));
+  if ((z.pixel_sigma > 0.0 || z.quantize) && s->sim.mode == SimMode::kContinuous) {
+    const char* k = z.pixel_sigma > 0.0 ? "pixel_sigma" : "quantize";
+    rd.Fail(t->get(k), std::string("noise.") + k,
+            "no noise or quantization with sim.mode = \"continuous\" (use \"sampled\")",
+            Describe(*t->get(k)));
+  }
+}
+
+/// Points must be in front of the true camera at q0 and at the desired pose.
+void CheckDepths(const Reader& rd, const toml::table& task, Scenario* s) {
+  const Vector12d theta = s->camera.Theta();
+  const std::pair<const char*, const VectorNd*> poses[] = {{"q0", &s->task.q0},
+                                                           {"desired_q", &s->task.desired_q}};
+  for (const auto& [key, q] : poses) {
+    const Image im = ProjectFeatures(s->robot, s->features, theta, *q);
+    for (int i = 0; i < im.z.size(); ++i) {
+      if (!(im.z(i) > 0.0)) {
+        const char* k = task.get(key) ? key : "desired_pixels";
+        rd.Fail(task.get(k), std::string("task.") + k,
+                "every feature point in front of the camera (depth > 0)",
+                "point " + std::to_string(i + 1) + " at depth " + Num(im.z(i)) + " m");
+      }
+    }
+  }
+}
+
+void ApplyOverride(toml::table* root, const std::string& spec, std::set<std::string>* keys) {
+  const auto eq = spec.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError("--set", 0, spec, "section.key=value", '"' + spec + '"');
+  const std::string path = spec.substr(0, eq), value = spec.substr(eq + 1);
+  std::vector<std::string> parts;
+  std::stringstream ss(path);
+  for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+  for (const std::string& p : parts)
+    if (p.empty()) throw InputError("--set", 0, path, "section.key=value", '"' + spec + '"');
+  toml::table* t = root;
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    toml::node* n = t->get(parts[i]);
+    if (!n) {
+      t->insert(parts[i], toml::table{});
+      n = t->get(parts[i]);
+    }
+    if (!n->is_table()) throw InputError("--set", 0, path, "a key inside a table", Describe(*n));
+    t = n->as_table();
+  }
+  // The value in TOML syntax; a bare word (sim.mode=sampled) is taken as a string.
+  toml::table parsed;
+  try {
+    parsed = toml::parse("v = " + value);
+  } catch (const toml::parse_error&) {
+    parsed = toml::table{};
+    parsed.insert("v", value);
+  }
+  t->insert_or_assign(parts.back(), *parsed.get("v"));
+  keys->insert(path);
+}
+
+std::string FormatNumber(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  std::string s = buf;
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+}  // namespace
+
+Scenario ParseScenario(const std::string& text, const std::string& source_name,
+                       const std::vector<std::string>& overrides, ScenarioNeeds needs) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source_name);
+  } catch (const toml::parse_error& e) {
+    throw InputError(source_name, static_cast<int>(e.source().begin.line), "",
+                     "valid TOML", std::string(e.description()));
+  }
+  std::set<std::string> overridden;
+  for (const std::string& o : overrides) ApplyOverride(&root, o, &overridden);
+  const Reader rd(source_name, overridden);
+  const bool full = needs == ScenarioNeeds::kFull;
+
+  Scenario s;
+  rd.CheckKeys(root, "", {"name", "description", "robot", "camera", "estimate", "features", "task",
+                          "gains", "adaptation", "sim", "noise", "tune"});
+  s.name = rd.String(root, "", "name", std::string("unnamed"));
+  s.description = rd.String(root, "", "description", std::string());
+  ReadRobot(rd, *rd.Table(root, "", "robot", true), &s);
+  ReadFeatures(rd, *rd.Table(root, "", "features", true), &s);
+  if (const toml::table* c = rd.Table(root, "", "camera", full)) ReadCamera(rd, *c, &s);
+  if (const toml::table* e = rd.Table(root, "", "estimate", full)) ReadEstimate(rd, *e, &s);
+  const toml::table* task = rd.Table(root, "", "task", full);
+  if (task) ReadTask(rd, *task, &s);
+  if (const toml::table* g = rd.Table(root, "", "gains", full)) ReadGains(rd, *g, &s);
+  ReadAdaptation(rd, rd.Table(root, "", "adaptation", false), &s);
+  ReadSim(rd, rd.Table(root, "", "sim", false), &s);
+  ReadNoise(rd, rd.Table(root, "", "noise", false), &s);
+  if (const toml::node* tune = root.get("tune"))
+    if (!tune->is_table()) rd.Fail(tune, "tune", "a table [tune]", Describe(*tune));
+
+  if (task && s.task.desired_pixels) {
+    if (!s.has_camera)
+      rd.Fail(task->get("desired_pixels"), "task.desired_pixels", "a [camera] to turn pixels into joints", "none");
+    const PoseFit fit = SolveDesiredPose(s.robot, s.features, s.camera.Theta(),
+                                         *s.task.desired_pixels, s.task.q0);
+    s.task.desired_q = fit.q;
+    s.task.desired_residual_px = fit.residual_px;
+    if (fit.residual_px > s.sim.converged_px) {
+      s.warnings.push_back(source_name + ":" +
+                           std::to_string(task->get("desired_pixels")->source().begin.line) +
+                           ": task.desired_pixels unreachable by " + Num(fit.residual_px) + " px");
+    }
+  }
+  if (task && s.has_camera) CheckDepths(rd, *task, &s);
+  return s;
+}
+
+Scenario LoadScenarioFile(const std::string& path, const std::vector<std::string>& overrides,
+                          ScenarioNeeds needs) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "", "a readable scenario file", "cannot open it");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ParseScenario(ss.str(), path, overrides, needs);
+}
+
+const std::vector<PresetInfo>& ScenarioPresets() {
+  static const std::vector<PresetInfo> presets = [] {
+    std::vector<PresetInfo> out;
+    for (const EmbeddedPreset& e : EmbeddedPresets()) {
+      PresetInfo p;
+      p.name = e.name;
+      p.text = e.text;
+      const toml::table t = toml::parse(p.text, "preset:" + p.name);
+      p.description = t["description"].value_or(std::string());
+      out.push_back(p);
+    }
+    return out;
+  }();
+  return presets;
+}
+
+Scenario LoadScenarioPreset(const std::string& name, const std::vector<std::string>& overrides,
+                            ScenarioNeeds needs) {
+  std::string list;
+  for (const PresetInfo& p : ScenarioPresets()) {
+    if (p.name == name) return ParseScenario(p.text, "preset:" + name, overrides, needs);
+    list += (list.empty() ? "" : ", ") + p.name;
+  }
+  throw InputError("--preset", 0, "", "one of " + list, '"' + name + '"');
+}
+
+std::string ScenarioToToml(const Scenario& s) {
+  std::ostringstream os;
+  auto str = [](const std::string& v) {
+    std::string out = "\"";
+    for (char c : v) {
+      if (c == '"' || c == '\\') out += '\\';
+      if (c == '\n') { out += "\\n"; continue; }
+      out += c;
+    }
+    return out + "\"";
+  };
+  auto vec = [](const auto& v) {
+    std::string out = "[";
+    for (int i = 0; i < v.size(); ++i) out += (i ? ", " : "") + FormatNumber(v(i));
+    return out + "]";
+  };
+  auto mat = [&vec](const auto& M) {
+    std::string out = "[";
+    for (int r = 0; r < M.rows(); ++r) out += (r ? ", " : "") + vec(Eigen::VectorXd(M.row(r).transpose()));
+    return out + "]";
+  };
+  os << "# Resolved by uvs: presets expanded, defaults filled in.\n";
+  os << "name = " << str(s.name) << "\n";
+  os << "description = " << str(s.description) << "\n\n";
+  const RobotModel& m = s.robot;
+  os << "[robot]\n";
+  if (!s.robot_preset.empty()) os << "# expanded from preset " << str(s.robot_preset) << "\n";
+  os << "name = " << str(m.name) << "\n";
+  os << "convention = " << (m.convention == DhConvention::kModified ? "\"modified\"" : "\"standard\"") << "\n";
+  os << "armature = " << (m.armature ? "true" : "false") << "\n";
+  os << "gravity = " << vec(m.gravity) << "\n";
+  os << "tool = { R = " << mat(m.tool_R) << ", t = " << vec(m.tool_t) << " }\n";
+  for (const Link& L : m.links) {
+    os << "\n[[robot.links]]\n";
+    os << "alpha = " << FormatNumber(L.alpha) << "\na = " << FormatNumber(L.a)
+       << "\nd = " << FormatNumber(L.d) << "\noffset = " << FormatNumber(L.offset)
+       << "\nm = " << FormatNumber(L.mass) << "\ncom = " << vec(L.com)
+       << "\ninertia = " << mat(L.inertia) << "\nJm = " << FormatNumber(L.Jm)
+       << "\ngear = " << FormatNumber(L.gear) << "\n";
+  }
+  auto intrinsics = [&](const Intrinsics& k) {
+    os << "au = " << FormatNumber(k.au) << "\nav = " << FormatNumber(k.av)
+       << "\nu0 = " << FormatNumber(k.u0) << "\nv0 = " << FormatNumber(k.v0)
+       << "\nskew = " << FormatNumber(k.skew) << "\n";
+  };
+  if (s.has_camera) {
+    const CameraSpec& c = s.camera;
+    os << "\n[camera]\n";
+    intrinsics(c.K);
+    os << "R = " << mat(c.R) << "\nt = " << vec(c.t) << "\n";
+    if (c.has_image_size) os << "image_size = [" << c.width << ", " << c.height << "]\n";
+  }
+  if (s.has_estimate) {
+    const EstimateSpec& e = s.estimate;
+    os << "\n[estimate]\n";
+    if (e.from_theta) {
+      os << "theta = " << vec(e.theta) << "\n";
+    } else {
+      intrinsics(e.K);
+      os << "R = " << mat(e.R) << "\nt = " << vec(e.t) << "\n";
+    }
+  }
+  os << "\n[features]\npoints = [";
+  for (int i = 0; i < s.features.p(); ++i) os << (i ? ", " : "") << vec(s.features.points[i]);
+  os << "]\n";
+  if (s.has_task) {
+    os << "\n[task]\nq0 = " << vec(s.task.q0) << "\ndq0 = " << vec(s.task.dq0)
+       << "\ndesired_q = " << vec(s.task.desired_q) << "\n";
+    if (s.task.desired_pixels)
+      os << "# desired_pixels were given; fit residual " << FormatNumber(s.task.desired_residual_px) << " px\n";
+  }
+  if (s.has_gains) {
+    os << "\n[gains]\nKp = " << mat(s.gains.Kp) << "\nKv = " << mat(s.gains.Kv)
+       << "\nK1 = " << FormatNumber(s.gains.K1) << "\nK2 = " << FormatNumber(s.gains.K2) << "\n";
+  }
+  const AdaptationSpec& a = s.adaptation;
+  os << "\n[adaptation]\nhistory = "
+     << (a.history == HistoryMode::kCurrent ? "\"current\"" : a.history == HistoryMode::kRecorded ? "\"recorded\"" : "\"offline\"")
+     << "\nrecord_period = " << FormatNumber(a.record_period) << "\nrecord_max = " << a.record_max << "\n";
+  for (const ImageSample& smp : a.samples) {
+    os << "\n[[adaptation.samples]]\nq = " << vec(smp.q) << "\npixels = [";
+    for (int j = 0; j < smp.pixels.size() / 2; ++j)
+      os << (j ? ", " : "") << vec(Eigen::Vector2d(smp.pixels.segment<2>(2 * j)));
+    os << "]\n";
+  }
+  const SimSpec& m2 = s.sim;
+  os << "\n[sim]\nduration = " << FormatNumber(m2.duration)
+     << "\noutput_period = " << FormatNumber(m2.output_period)
+     << "\nmode = " << (m2.mode == SimMode::kContinuous ? "\"continuous\"" : "\"sampled\"")
+     << "\nsample_period = " << FormatNumber(m2.sample_period)
+     << "\njoint_period = " << FormatNumber(m2.joint_period)
+     << "\nvelocity = " << (m2.velocity == VelocitySource::kExact ? "\"exact\"" : "\"difference\"")
+     << "\ndelay_samples = " << m2.delay_samples << "\nrtol = " << FormatNumber(m2.rtol)
+     << "\natol = " << FormatNumber(m2.atol) << "\nconverged_px = " << FormatNumber(m2.converged_px)
+     << "\nstop_on_convergence = " << (m2.stop_on_convergence ? "true" : "false") << "\n";
+  os << "\n[noise]\npixel_sigma = " << FormatNumber(s.noise.pixel_sigma)
+     << "\nquantize = " << (s.noise.quantize ? "true" : "false") << "\nseed = " << s.noise.seed << "\n";
+  return os.str();
+}
+
+}  // namespace uvs

@@ -1,0 +1,43 @@
+// Scenario files (TOML, shared/spec/files.md) to and from uvs::Scenario.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/scenario.hpp"
+#include "io/errors.hpp"
+
+namespace uvs {
+
+/// What a command needs from a scenario; the rest is still checked when present.
+enum class ScenarioNeeds {
+  kFull,          ///< simulate, verify, tune: camera, estimate, task, gains required
+  kRobotFeatures  ///< identify: only [robot] and [features] required
+};
+
+/// Parses TOML text. `source_name` is used in messages (a path, or "preset:NAME").
+/// `overrides` are "section.key=value" strings (value in TOML syntax) applied before
+/// validation, as `--set` does. Throws InputError on any bad input.
+Scenario ParseScenario(const std::string& text, const std::string& source_name,
+                       const std::vector<std::string>& overrides = {},
+                       ScenarioNeeds needs = ScenarioNeeds::kFull);
+
+/// Reads and parses a file (InputError when it cannot be read).
+Scenario LoadScenarioFile(const std::string& path, const std::vector<std::string>& overrides = {},
+                          ScenarioNeeds needs = ScenarioNeeds::kFull);
+
+/// Built-in scenarios shipped in scenarios/ (thesis-sim1, thesis-sim2, thesis-experiment).
+struct PresetInfo {
+  std::string name, description, text;
+};
+const std::vector<PresetInfo>& ScenarioPresets();
+/// InputError naming the known presets when `name` is not one of them.
+Scenario LoadScenarioPreset(const std::string& name,
+                            const std::vector<std::string>& overrides = {},
+                            ScenarioNeeds needs = ScenarioNeeds::kFull);
+
+/// The scenario as resolved (presets expanded, defaults filled in) in the same TOML format;
+/// parsing the result gives back the same scenario.
+std::string ScenarioToToml(const Scenario& s);
+
+}  // namespace uvs

@@ -1,0 +1,21 @@
+find_package(GTest REQUIRED)
+find_package(orocos_kdl REQUIRED)  # independent dynamics oracle, tests only
+include(GoogleTest)
+
+# One test program per source folder, mirroring it.
+add_executable(test_core
+  core/test_robot.cpp core/test_camera.cpp core/test_law.cpp)
+target_include_directories(test_core PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+target_link_libraries(test_core PRIVATE uvs_core ${orocos_kdl_LIBRARIES} GTest::gtest_main)
+gtest_discover_tests(test_core DISCOVERY_TIMEOUT 60)
+
+add_executable(test_io io/test_scenario.cpp)
+target_link_libraries(test_io PRIVATE uvs_io GTest::gtest_main)
+gtest_discover_tests(test_io DISCOVERY_TIMEOUT 60)
+
+add_executable(test_cli cli/test_cli.cpp)
+target_compile_definitions(test_cli PRIVATE UVS_EXE="$<TARGET_FILE:uvs>"
+                           UVS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(test_cli PRIVATE GTest::gtest_main)
+add_dependencies(test_cli uvs)
+gtest_discover_tests(test_cli DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,126 @@
+// The uvs executable end to end: exit codes, one-line errors, nothing written on bad input.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace {
+
+struct CommandResult {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string TempDir() {
+  char tmpl[] = "/tmp/uvs_cli_XXXXXX";
+  const char* d = mkdtemp(tmpl);
+  EXPECT_NE(d, nullptr);
+  return d ? d : "/tmp";
+}
+
+CommandResult Uvs(const std::string& args) {
+  static const std::string dir = TempDir();
+  const std::string out = dir + "/stdout", err = dir + "/stderr";
+  const std::string cmd = std::string(UVS_EXE) + " " + args + " >" + out + " 2>" + err;
+  const int status = std::system(cmd.c_str());
+  CommandResult r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = Slurp(out);
+  r.err = Slurp(err);
+  return r;
+}
+
+void WriteFile(const std::string& path, const std::string& text) {
+  std::ofstream(path) << text;
+}
+
+bool Exists(const std::string& path) { return std::ifstream(path).good(); }
+
+TEST(Cli, HelpAndVersion) {
+  const CommandResult help = Uvs("--help");
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.out.find("model"), std::string::npos);
+  const CommandResult mhelp = Uvs("model --help");
+  EXPECT_EQ(mhelp.code, 0);
+  EXPECT_NE(mhelp.out.find("--preset"), std::string::npos);
+  EXPECT_EQ(Uvs("").code, 2);  // no verb
+  EXPECT_EQ(Uvs("frobnicate").code, 2);
+}
+
+TEST(Cli, ModelPrintsThesisInitialPixels) {
+  const CommandResult r = Uvs("model --preset thesis-sim1");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // xi at q0, the thesis's Table 4.1 initial features (0.001 px in the printed digits).
+  const double want[] = {410.89, 520.01, 413.25, 510.51, 420.05, 537.36};
+  const auto pos = r.out.find("\"xi\": [");
+  ASSERT_NE(pos, std::string::npos) << r.out;
+  std::stringstream ss(r.out.substr(pos + 7));
+  for (double w : want) {
+    double v;
+    char sep;
+    ss >> v >> sep;
+    EXPECT_NEAR(v, w, 0.01);
+  }
+  for (const char* key : {"\"H\"", "\"G\"", "\"C_dq\"", "\"tool\"", "\"depth\"", "\"xi_d\""})
+    EXPECT_NE(r.out.find(key), std::string::npos) << key;
+}
+
+TEST(Cli, ModelAtGivenJointsAndToFile) {
+  const std::string dir = TempDir();
+  const CommandResult r = Uvs("model --preset thesis-sim2 --q 0,0,0 --dq 1,2,3 -o " + dir + "/m.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string json = Slurp(dir + "/m.json");
+  // H(0)_11 of the reference table in shared/data/puma560.md.
+  EXPECT_NE(json.find("2.891"), std::string::npos) << json;
+  EXPECT_NE(json.find("3.859"), std::string::npos);  // C qdot at qdot = (1, 2, 3)
+  EXPECT_EQ(Uvs("model --preset thesis-sim2 --q 0,0").code, 2);
+  EXPECT_EQ(Uvs("model --preset thesis-sim2 --q a,b,c").code, 2);
+}
+
+TEST(Cli, MalformedScenarioGivesExitTwoAndOneLine) {
+  const std::string dir = TempDir();
+  std::string text = Slurp(std::string(UVS_SOURCE_DIR) + "/scenarios/thesis-sim1.toml");
+  const std::string good = "K1 = 0.04";
+  ASSERT_NE(text.find(good), std::string::npos);
+  text.replace(text.find(good), good.size(), "K1 = -0.04");
+  WriteFile(dir + "/bad.toml", text);
+  const CommandResult r = Uvs("model " + dir + "/bad.toml -o " + dir + "/out.json");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  EXPECT_FALSE(Exists(dir + "/out.json")) << "nothing is written on bad input";
+  // One line naming the file, the line and the key.
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  int line = 1 + std::count(text.begin(), text.begin() + text.find("K1 = -0.04"), '\n');
+  EXPECT_NE(r.err.find("bad.toml:" + std::to_string(line) + ": key 'gains.K1'"), std::string::npos)
+      << r.err;
+}
+
+TEST(Cli, BadSourcesGiveExitTwo) {
+  EXPECT_EQ(Uvs("model --preset nope").code, 2);
+  EXPECT_EQ(Uvs("model /nonexistent.toml").code, 2);
+  EXPECT_EQ(Uvs("model").code, 2);  // neither file nor preset
+  EXPECT_EQ(Uvs("model x.toml --preset thesis-sim1").code, 2);
+  const CommandResult r = Uvs("model --preset thesis-sim1 --set gains.Kv=-1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--set gains.Kv"), std::string::npos) << r.err;
+}
+
+TEST(Cli, PresetsAreListed) {
+  const CommandResult r = Uvs("presets");
+  EXPECT_EQ(r.code, 0);
+  for (const char* p : {"thesis-sim1", "thesis-sim2", "thesis-experiment"})
+    EXPECT_NE(r.out.find(p), std::string::npos) << p;
+}
+
+}  // namespace
