@@ -26,6 +26,18 @@ add_library(uvs_core
 target_include_directories(uvs_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(uvs_core PUBLIC Eigen3::Eigen)
 
+# ---- sim: the closed loop under CVODES
+find_package(SUNDIALS REQUIRED)
+find_package(Ceres REQUIRED)  # ceres::Jet for the exact Jacobian (header only use here)
+add_library(uvs_sim sim/simulate.cpp sim/history.cpp)
+target_link_libraries(uvs_sim PUBLIC uvs_core
+  PRIVATE SUNDIALS::cvodes_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixdense_shared
+          SUNDIALS::sunlinsoldense_shared Ceres::ceres)
+
+# ---- verify: numeric checks of the proofs
+add_library(uvs_verify verify/lyapunov.cpp)
+target_link_libraries(uvs_verify PUBLIC uvs_sim)
+
 # ---- io: TOML, CSV, JSON; the scenario presets compiled in
 file(GLOB UVS_PRESETS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/*.toml)
 set(UVS_PRESETS_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/presets_data.cpp)
@@ -35,12 +47,13 @@ add_custom_command(
           -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedPresets.cmake
   DEPENDS ${UVS_PRESETS} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedPresets.cmake
   COMMENT "Embedding scenario presets" VERBATIM)
-add_library(uvs_io io/scenario_io.cpp io/atomic_file.cpp io/json_io.cpp ${UVS_PRESETS_CPP})
-target_link_libraries(uvs_io PUBLIC uvs_core PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+add_library(uvs_io io/scenario_io.cpp io/atomic_file.cpp io/json_io.cpp io/csv_io.cpp io/output_dir.cpp
+  io/sim_output.cpp ${UVS_PRESETS_CPP})
+target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)
 
 # ---- cli: the uvs executable
 add_executable(uvs cli/main.cpp)
-target_link_libraries(uvs PRIVATE uvs_io uvs_core CLI11::CLI11)
+target_link_libraries(uvs PRIVATE uvs_io uvs_sim uvs_core CLI11::CLI11)
 
 if(UVS_BUILD_TESTS)
   enable_testing()

@@ -13,7 +13,7 @@ deps:
 	@bash scripts/install-deps
 
 build: deps
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DUVS_BUILD_TESTS=ON -DUVS_BUILD_BENCH=ON
 	cmake --build $(BUILD) -j$(JOBS)
 
 test: build
@@ -21,8 +21,10 @@ test: build
 
 demo: build
 	@mkdir -p $(DEMO)
-	$(BUILD)/uvs model --preset thesis-sim1 -o $(DEMO)/model.json
-	@echo "demo: the model of thesis-sim1 (H, G, C*qdot, tool pose, pixels) is in $(DEMO)/model.json"
+	$(BUILD)/uvs model --preset thesis-sim2 -o $(DEMO)/model.json
+	$(BUILD)/uvs simulate --preset thesis-sim2 -o $(DEMO)/thesis-sim2
+	@echo "demo: thesis-sim2 simulated (80 s, CVODES); results in $(DEMO)/thesis-sim2:"
+	@echo "      trajectory.csv, summary.json, scenario.toml; the model at q0 in $(DEMO)/model.json"
 
 bench: build
 	@for b in $(BUILD)/bench/bench_*; do [ -x "$$b" ] && "$$b"; done

@@ -13,6 +13,8 @@
 #include "io/atomic_file.hpp"
 #include "io/json_io.hpp"
 #include "io/scenario_io.hpp"
+#include "io/sim_output.hpp"
+#include "sim/simulate.hpp"
 
 namespace {
 
@@ -84,6 +86,23 @@ int RunModel(const ScenarioSource& src, const std::string& q_text, const std::st
   return kDone;
 }
 
+int RunSimulate(const ScenarioSource& src, const std::string& out, const std::string& jacobian) {
+  const uvs::Scenario s = src.Load();
+  PrintWarnings(s);
+  uvs::SimulationOptions options;
+  options.jacobian = jacobian == "fd" ? uvs::JacobianMode::kFiniteDifference : uvs::JacobianMode::kAutoDiff;
+  uvs::SimulationResult result;
+  uvs::Simulate(options, s, &result);
+  uvs::WriteSimulationOutput(out, s, result);
+  std::cout << s.name << ": " << result.summary.BriefReport() << " -> " << out << "\n";
+  const uvs::SimulationStatus st = result.summary.status;
+  if (st == uvs::SimulationStatus::kStopped || st == uvs::SimulationStatus::kFailed) {
+    std::cerr << "uvs: " << result.summary.reason << "\n";
+    return kRunStopped;
+  }
+  return kDone;
+}
+
 int RunPresets() {
   for (const uvs::PresetInfo& p : uvs::ScenarioPresets())
     std::cout << p.name << "\t" << p.description << "\n";
@@ -106,6 +125,15 @@ int main(int argc, char** argv) {
   model->add_option("--dq", dq_text, "joint velocities in rad/s (default: task.dq0)");
   model->add_option("-o,--output", model_out, "write the JSON to this file instead of stdout");
 
+  ScenarioSource sim_src;
+  std::string sim_out, sim_jacobian = "autodiff";
+  CLI::App* simulate = app.add_subcommand(
+      "simulate", "integrate the closed loop (CVODES) and write trajectory.csv, history.csv, summary.json, scenario.toml");
+  sim_src.AddTo(simulate);
+  simulate->add_option("-o,--output", sim_out, "output folder (replaced atomically)")->required();
+  simulate->add_option("--jacobian", sim_jacobian, "exact (autodiff) or CVODE difference quotients (fd)")
+      ->check(CLI::IsMember({"autodiff", "fd"}));
+
   CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios");
 
   try {
@@ -117,6 +145,7 @@ int main(int argc, char** argv) {
 
   try {
     if (model->parsed()) return RunModel(model_src, q_text, dq_text, model_out);
+    if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian);
     if (presets->parsed()) return RunPresets();
   } catch (const uvs::InputError& e) {
     std::cerr << "uvs: error: " << e.what() << "\n";

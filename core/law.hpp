@@ -59,16 +59,21 @@ Mat3x12<S> WBlock(const Eigen::Matrix2d& Kp, const Vec2<S>& dxi, const Vec2<S>& 
 
 /// W(q, xi) = sum_i J_i^T B_i  (n x 12), so that the image part of the torque is W theta-hat
 /// (spec §6). xi, xi_d: 2p pixels (u1 v1 u2 v2 ...). J_i from ComputeFeatures.
+/// `bar_weight` w sets xi-bar = w xi + (1 - w) xi_d; the law is w = 1/2. Other values exist
+/// only so that tests can run deliberately wrong laws (w = 1 drops the 1/2 z-dot term,
+/// w = 3/2 flips its sign) and show that the Lyapunov check catches them.
 template <class S, class Derived1, class Derived2>
 MatN12<S> Regressor(const FeatureData<S>& fd, const Eigen::MatrixBase<Derived1>& xi,
-                    const Eigen::MatrixBase<Derived2>& xi_d, const Eigen::Matrix2d& Kp) {
+                    const Eigen::MatrixBase<Derived2>& xi_d, const Eigen::Matrix2d& Kp,
+                    double bar_weight = 0.5) {
   const int n = fd.J[0].cols();
   MatN12<S> W(n, kThetaSize);
   W.setZero();
   for (int i = 0; i < fd.p; ++i) {
     const Vec2<S> x = xi.template segment<2>(2 * i).template cast<S>();
     const Vec2<S> xd = xi_d.template segment<2>(2 * i).template cast<S>();
-    W.noalias() += fd.J[i].transpose() * WBlock<S>(Kp, Vec2<S>(x - xd), Vec2<S>(S(0.5) * (x + xd)));
+    const Vec2<S> xbar = S(bar_weight) * x + S(1.0 - bar_weight) * xd;
+    W.noalias() += fd.J[i].transpose() * WBlock<S>(Kp, Vec2<S>(x - xd), xbar);
   }
   return W;
 }
@@ -87,6 +92,19 @@ template <class S> Mat2x12<S> ProjectionRegressor(const Vec3<S>& x, const Vec2<S
   return Y;
 }
 
+/// (Y^T Y) theta-hat and |Y theta-hat|^2 over the current points (x_i, xi_i), without forming
+/// Y: sum_i Y_i^T (Y_i theta-hat) (spec §7).
+template <class S, class Derived>
+void CurrentProjectionTerms(const FeatureData<S>& fd, const Eigen::MatrixBase<Derived>& xi,
+                            const Vec12<S>& theta_hat, Vec12<S>* YtY_theta, S* Ytheta_sq) {
+  for (int i = 0; i < fd.p; ++i) {
+    const Mat2x12<S> Y = ProjectionRegressor<S>(fd.x[i], xi.template segment<2>(2 * i));
+    const Vec2<S> r = Y * theta_hat;
+    YtY_theta->noalias() += Y.transpose() * r;
+    *Ytheta_sq += r.squaredNorm();
+  }
+}
+
 /// tau = G(q) - Kv q-dot - W theta-hat  (n, N m; spec §6).
 template <class S>
 VecN<S> ControlTorque(const VecN<S>& G, const MatrixNd& Kv, const VecN<S>& dq,
@@ -94,11 +112,12 @@ VecN<S> ControlTorque(const VecN<S>& G, const MatrixNd& Kv, const VecN<S>& dq,
   return G - Kv.cast<S>() * dq - W * theta_hat;
 }
 
-/// theta-hat-dot = (1/K1) W^T q-dot - K2 (Y^T Y) theta-hat  (12; spec §7).
+/// theta-hat-dot = (1/K1) W^T q-dot - K2 (Y^T Y) theta-hat  (12; spec §7). Takes the product
+/// (Y^T Y) theta-hat, which callers form without building Y^T Y (CurrentProjectionTerms).
 template <class S>
 Vec12<S> ThetaHatRate(double K1, double K2, const MatN12<S>& W, const VecN<S>& dq,
-                      const Mat12<S>& YtY, const Vec12<S>& theta_hat) {
-  return S(1.0 / K1) * (W.transpose() * dq) - S(K2) * (YtY * theta_hat);
+                      const Vec12<S>& YtY_theta_hat) {
+  return S(1.0 / K1) * (W.transpose() * dq) - S(K2) * YtY_theta_hat;
 }
 
 /// V_lambda = 1/2 qd^T H qd + 1/2 lambda sum_i z_i dxi_i^T Kp dxi_i + 1/2 K1 |lambda theta -

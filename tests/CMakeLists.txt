@@ -13,6 +13,10 @@ add_executable(test_io io/test_scenario.cpp)
 target_link_libraries(test_io PRIVATE uvs_io GTest::gtest_main)
 gtest_discover_tests(test_io DISCOVERY_TIMEOUT 60)
 
+add_executable(test_sim sim/test_simulate.cpp)
+target_link_libraries(test_sim PRIVATE uvs_sim uvs_verify uvs_io GTest::gtest_main)
+gtest_discover_tests(test_sim DISCOVERY_TIMEOUT 60)
+
 add_executable(test_cli cli/test_cli.cpp)
 target_compile_definitions(test_cli PRIVATE UVS_EXE="$<TARGET_FILE:uvs>"
                            UVS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -124,3 +124,66 @@ TEST(Cli, PresetsAreListed) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CliSimulate, WritesTheOutputFolder) {
+  const std::string dir = TempDir() + "/run";
+  const CommandResult r = Uvs("simulate --preset thesis-sim2 --set sim.duration=5 -o " + dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << "one line: " << r.out;
+  EXPECT_NE(r.out.find("not_converged"), std::string::npos) << r.out;
+  const std::string summary = Slurp(dir + "/summary.json");
+  for (const char* key : {"\"status\"", "\"reason\"", "\"final_error_px\"", "\"max_error_px\"",
+                          "\"convergence_time_s\"", "\"max_torque\"", "\"theta_angle_deg\"",
+                          "\"solver\"", "\"steps\"", "\"rhs_evals\"", "\"jac_evals\"",
+                          "\"error_test_fails\"", "\"nonlinear_conv_fails\"", "\"wall_time_s\""})
+    EXPECT_NE(summary.find(key), std::string::npos) << key;
+  const std::string traj = Slurp(dir + "/trajectory.csv");
+  const std::string header = traj.substr(0, traj.find('\n'));
+  for (const char* col : {"t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3,u1,v1,u2,v2,u3,v3,eu1,ev1",
+                          "z1,z2,z3,theta1", "theta12,V,Vdot_expected", "theta_angle,au_hat,av_hat,u0_hat,v0_hat,skew_hat"})
+    EXPECT_NE(header.find(col), std::string::npos) << col << " in " << header;
+  EXPECT_EQ(std::count(traj.begin(), traj.end(), '\n'), 1 + 501);  // header + 0..5 s every 0.01 s
+  // The resolved scenario runs again to the same result.
+  const std::string again = TempDir() + "/again";
+  ASSERT_EQ(Uvs("simulate " + dir + "/scenario.toml -o " + again).code, 0);
+  EXPECT_EQ(Slurp(again + "/trajectory.csv"), traj);
+  EXPECT_FALSE(Exists(dir + "/history.csv"));  // history = "current"
+}
+
+TEST(CliSimulate, HistoryAndSampledColumns) {
+  const std::string dir = TempDir() + "/rec";
+  const CommandResult r = Uvs("simulate --preset thesis-sim2 --set sim.duration=1 --set adaptation.history=recorded "
+                              "--set sim.mode=sampled -o " + dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string hist = Slurp(dir + "/history.csv");
+  EXPECT_EQ(hist.rfind("t,q1,q2,q3,u1,v1,u2,v2,u3,v3,removed_at\n", 0), 0u) << hist;
+  const std::string traj = Slurp(dir + "/trajectory.csv");
+  EXPECT_NE(traj.substr(0, traj.find('\n')).find("mu1,mv1,mu2,mv2,mu3,mv3"), std::string::npos);
+}
+
+TEST(CliSimulate, StoppedRunExitsThreeAndStillWrites) {
+  const std::string dir = TempDir() + "/stop";
+  const CommandResult r = Uvs("simulate --preset thesis-experiment --set sim.joint_period=0.12 --set sim.duration=3 -o " + dir);
+  EXPECT_EQ(r.code, 3);
+  EXPECT_NE(r.err.find("left the image"), std::string::npos) << r.err;
+  EXPECT_NE(Slurp(dir + "/summary.json").find("\"stopped\""), std::string::npos);
+  EXPECT_TRUE(Exists(dir + "/trajectory.csv"));
+}
+
+TEST(CliSimulate, BadInputExitsTwoAndWritesNothing) {
+  const std::string dir = TempDir() + "/bad";
+  const CommandResult r = Uvs("simulate --preset thesis-sim2 --set sim.mode=discrete -o " + dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("sim.mode"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists(dir + "/summary.json"));
+  EXPECT_EQ(Uvs("simulate --preset thesis-sim2").code, 2);  // -o is required
+  // A failed rerun leaves an earlier output untouched.
+  ASSERT_EQ(Uvs("simulate --preset thesis-sim2 --set sim.duration=0.1 -o " + dir).code, 0);
+  const std::string before = Slurp(dir + "/summary.json");
+  EXPECT_EQ(Uvs("simulate --preset thesis-sim2 --set gains.K1=0 -o " + dir).code, 2);
+  EXPECT_EQ(Slurp(dir + "/summary.json"), before);
+}
+
+}  // namespace

@@ -165,7 +165,7 @@ TEST(Law, TorqueAndAdaptationRate) {
   G << 0.0, -30.0, 1.0;
   EXPECT_LT((ControlTorque(G, Kv, dq, W, th) - (G - Kv * dq - W * th)).norm(), 1e-14);
   const double K1 = 0.04, K2 = 1.2e-4;
-  const Vector12d rate = ThetaHatRate(K1, K2, W, dq, YtY, th);
+  const Vector12d rate = ThetaHatRate(K1, K2, W, dq, Vector12d(YtY * th));
   EXPECT_LT((rate - (W.transpose() * dq / K1 - K2 * YtY * th)).norm(), 1e-12 * rate.norm());
   double Yth2 = 0.0;
   for (int i = 0; i < fd.p; ++i)

@@ -1,0 +1,79 @@
+#include "io/csv_io.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "io/errors.hpp"
+
+namespace uvs {
+
+std::string FormatCsv(const std::vector<std::string>& columns,
+                      const std::vector<std::vector<double>>& rows) {
+  std::string out;
+  for (std::size_t i = 0; i < columns.size(); ++i) out += (i ? "," : "") + columns[i];
+  out += "\n";
+  char buf[40];
+  for (const auto& row : rows) {
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      if (i) out += ',';
+      if (std::isnan(row[i])) continue;
+      std::snprintf(buf, sizeof buf, "%.17g", row[i]);
+      out += buf;
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+int CsvTable::Column(const std::string& name) const {
+  for (std::size_t i = 0; i < columns.size(); ++i)
+    if (columns[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+CsvTable ReadCsvFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, 0, "", "a readable CSV file", "cannot open it");
+  CsvTable t;
+  std::string line;
+  int lineno = 0;
+  auto split = [](const std::string& s) {
+    std::vector<std::string> f;
+    std::stringstream ss(s);
+    std::string item;
+    while (std::getline(ss, item, ',')) f.push_back(item);
+    if (!s.empty() && s.back() == ',') f.push_back("");
+    return f;
+  };
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (t.columns.empty()) {
+      t.columns = split(line);
+      continue;
+    }
+    if (line.empty()) continue;
+    const std::vector<std::string> f = split(line);
+    std::vector<double> row(f.size());
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      if (f[i].empty()) {
+        row[i] = std::numeric_limits<double>::quiet_NaN();
+        continue;
+      }
+      char* end = nullptr;
+      row[i] = std::strtod(f[i].c_str(), &end);
+      if (*end != '\0')
+        throw InputError(path, lineno, i < t.columns.size() ? t.columns[i] : "", "a number",
+                         '"' + f[i] + '"');
+    }
+    t.rows.push_back(std::move(row));
+    t.lines.push_back(lineno);
+  }
+  return t;
+}
+
+}  // namespace uvs

@@ -1,0 +1,23 @@
+// CSV: numbers with 17 significant digits (they read back exactly), NaN as an empty field.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace uvs {
+
+/// Header row, then one row per entry. NaN is written as an empty field.
+std::string FormatCsv(const std::vector<std::string>& columns,
+                      const std::vector<std::vector<double>>& rows);
+
+/// A CSV file read as numbers. Empty fields read as NaN. Throws InputError (file, line,
+/// column) on a field that is not a number.
+struct CsvTable {
+  std::vector<std::string> columns;
+  std::vector<std::vector<double>> rows;
+  std::vector<int> lines;  ///< the file line of each row (1-based)
+  int Column(const std::string& name) const;  ///< -1 when absent
+};
+CsvTable ReadCsvFile(const std::string& path);
+
+}  // namespace uvs

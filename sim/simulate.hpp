@@ -1,0 +1,76 @@
+// uvs simulate: the closed loop integrated by CVODES (BDF, Newton, dense direct solver),
+// continuous or sampled (spec §6-§8, §11). Ceres-style entry point:
+//   SimulationOptions options;  SimulationResult result;
+//   Simulate(options, scenario, &result);  // result.summary.status says how it ended
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/scenario.hpp"
+#include "sim/closed_loop.hpp"
+#include "sim/history.hpp"
+
+namespace uvs {
+
+enum class JacobianMode {
+  kAutoDiff,          ///< exact, ceres::Jet through ClosedLoopRhs
+  kFiniteDifference,  ///< CVODE's internal difference quotients
+};
+
+struct SimulationOptions {
+  JacobianMode jacobian = JacobianMode::kAutoDiff;
+  long max_steps = 5'000'000;     ///< CVODE steps over the whole run
+  double min_depth = 1e-3;        ///< m; "depth reaching 0" is detected here, before the
+                                  ///< projection's singularity at z = 0
+  double convergence_time_tol = 1e-6;  ///< s; crossings located on the dense output
+  bool record_trajectory = true;  ///< false: integrate and summarize only (benchmarks)
+  LawVariant law = LawVariant::kCorrect;  ///< test-only: deliberately wrong laws
+
+  bool IsValid(std::string* why) const;
+};
+
+enum class SimulationStatus { kNotRun, kConverged, kNotConverged, kStopped, kFailed };
+const char* ToString(SimulationStatus s);  ///< "not_run", "converged", ...
+
+struct SolverStats {
+  long steps = 0, rhs_evals = 0, jac_evals = 0, error_test_fails = 0, nonlinear_conv_fails = 0;
+  long restarts = 0;  ///< integrator restarts at sample/record instants
+};
+
+struct SimulationSummary {
+  SimulationStatus status = SimulationStatus::kNotRun;
+  std::string reason = "not run";
+  double t_final = 0.0;         ///< s, where the run ended
+  double final_error_px = 0.0;  ///< max over points of |dxi_i| at the end
+  double max_error_px = 0.0;
+  std::optional<double> convergence_time_s;  ///< first time after which the error stays in band
+  double max_torque = 0.0;      ///< max over time and joints of |tau_j| (N m), gravity included
+  double theta_angle_deg = 0.0; ///< angle between theta-hat(T) and theta (spec §10)
+  double V0 = 0.0, V_final = 0.0;  ///< V_lambda, lambda = 1
+  SolverStats solver;
+  double wall_time_s = 0.0;     ///< integration only
+  std::string BriefReport() const;
+};
+
+/// A table of named columns; NaN means "no value" (written as an empty CSV field).
+struct Table {
+  std::vector<std::string> columns;
+  std::vector<std::vector<double>> rows;
+  int Column(const std::string& name) const;  ///< -1 when absent
+};
+
+struct SimulationResult {
+  SimulationSummary summary;
+  Table trajectory;                   ///< columns of shared/spec/files.md, plus Vdot_integral
+  std::vector<HistorySample> history; ///< every sample kept (history != "current")
+  Vector12d theta_true = Vector12d::Zero();
+  Vector12d theta_hat0 = Vector12d::Zero();
+};
+
+/// Runs the scenario. Never throws for a run that goes wrong: the status says so, and what
+/// was computed up to then is in the result. Throws std::invalid_argument for invalid options.
+void Simulate(const SimulationOptions& options, const Scenario& scenario, SimulationResult* result);
+
+}  // namespace uvs
