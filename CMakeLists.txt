@@ -34,6 +34,10 @@ target_link_libraries(uvs_sim PUBLIC uvs_core
   PRIVATE SUNDIALS::cvodes_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixdense_shared
           SUNDIALS::sunlinsoldense_shared Ceres::ceres)
 
+# ---- identify: batch identification of theta with Ceres
+add_library(uvs_identify identify/identify.cpp)
+target_link_libraries(uvs_identify PUBLIC uvs_core PRIVATE Ceres::ceres)
+
 # ---- verify: numeric checks of the proofs
 add_library(uvs_verify verify/lyapunov.cpp)
 target_link_libraries(uvs_verify PUBLIC uvs_sim)
@@ -48,12 +52,12 @@ add_custom_command(
   DEPENDS ${UVS_PRESETS} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedPresets.cmake
   COMMENT "Embedding scenario presets" VERBATIM)
 add_library(uvs_io io/scenario_io.cpp io/atomic_file.cpp io/json_io.cpp io/csv_io.cpp io/output_dir.cpp
-  io/sim_output.cpp ${UVS_PRESETS_CPP})
-target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)
+  io/sim_output.cpp io/log_io.cpp io/identify_output.cpp ${UVS_PRESETS_CPP})
+target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)
 
 # ---- cli: the uvs executable
 add_executable(uvs cli/main.cpp)
-target_link_libraries(uvs PRIVATE uvs_io uvs_sim uvs_core CLI11::CLI11)
+target_link_libraries(uvs PRIVATE uvs_io uvs_sim uvs_identify uvs_core CLI11::CLI11 Ceres::ceres)
 
 if(UVS_BUILD_TESTS)
   enable_testing()

@@ -3,16 +3,22 @@
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
+#include <optional>
+#include <thread>
+#include <algorithm>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <glog/logging.h>
 
 #include "core/inspect.hpp"
 #include "io/atomic_file.hpp"
 #include "io/json_io.hpp"
 #include "io/scenario_io.hpp"
+#include "io/identify_output.hpp"
+#include "io/log_io.hpp"
 #include "io/sim_output.hpp"
 #include "sim/simulate.hpp"
 
@@ -39,12 +45,12 @@ struct ScenarioSource {
         ->type_name("KEY=VALUE");
   }
 
-  uvs::Scenario Load() const {
+  uvs::Scenario Load(uvs::ScenarioNeeds needs = uvs::ScenarioNeeds::kFull) const {
     if (file.empty() == preset.empty())
       throw uvs::InputError("uvs", 0, "", "a scenario file or --preset NAME (one of them)",
                             file.empty() ? "neither" : "both");
-    return file.empty() ? uvs::LoadScenarioPreset(preset, overrides)
-                        : uvs::LoadScenarioFile(file, overrides);
+    return file.empty() ? uvs::LoadScenarioPreset(preset, overrides, needs)
+                        : uvs::LoadScenarioFile(file, overrides, needs);
   }
 };
 
@@ -103,6 +109,46 @@ int RunSimulate(const ScenarioSource& src, const std::string& out, const std::st
   return kDone;
 }
 
+struct IdentifyArgs {
+  std::string log, out, loss = "huber", compare;
+  ScenarioSource src;
+  uvs::LogReadOptions read;
+  uvs::IdentifyOptions options;
+};
+
+int RunIdentify(IdentifyArgs a) {
+  const uvs::Scenario s = a.src.Load(uvs::ScenarioNeeds::kRobotFeatures);
+  PrintWarnings(s);
+  uvs::LogReadReport report;
+  const uvs::IdentificationData data =
+      uvs::ReadIdentificationLog(a.log, s.robot.n(), s.features.p(), a.read, &report);
+  for (const std::string& skipped : report.skipped) std::cerr << "uvs: skipped " << skipped << "\n";
+  std::optional<uvs::OnlineEstimate> online;
+  if (!a.compare.empty()) online = uvs::ReadOnlineEstimate(a.compare);
+  uvs::IdentifyOptions options = a.options;
+  options.loss = a.loss == "cauchy" ? uvs::RobustLoss::kCauchy
+                 : a.loss == "none" ? uvs::RobustLoss::kNone : uvs::RobustLoss::kHuber;
+  std::optional<uvs::Vector12d> truth;
+  if (s.has_camera) truth = s.camera.Theta();
+  uvs::IdentifyResult result;
+  uvs::Identify(options, s.robot, s.features, data, truth, &result);
+  for (const std::string& w : result.summary.warnings) std::cerr << "uvs: warning: " << w << "\n";
+  uvs::WriteIdentificationOutput(a.out, result, report, truth, online,
+                                 s.camera.has_image_size ? s.camera.width : 0,
+                                 s.camera.has_image_size ? s.camera.height : 0);
+  std::cout << a.log << ": " << result.summary.BriefReport() << " -> " << a.out << "\n";
+  switch (result.summary.status) {
+    case uvs::IdentifyStatus::kNotIdentifiable:
+      std::cerr << "uvs: " << result.summary.message << "\n";
+      return kNotIdentifiable;
+    case uvs::IdentifyStatus::kFailed:
+      std::cerr << "uvs: " << result.summary.message << "\n";
+      return kRunStopped;
+    default:
+      return kDone;
+  }
+}
+
 int RunPresets() {
   for (const uvs::PresetInfo& p : uvs::ScenarioPresets())
     std::cout << p.name << "\t" << p.description << "\n";
@@ -112,6 +158,9 @@ int RunPresets() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Ceres logs through glog; its messages would break the one-line output. Errors reach the
+  // user through the summaries instead.
+  FLAGS_minloglevel = 3;
   CLI::App app{"uvs: adaptive visual servoing with an uncalibrated camera"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "uvs 0.1.0");
@@ -134,6 +183,28 @@ int main(int argc, char** argv) {
   simulate->add_option("--jacobian", sim_jacobian, "exact (autodiff) or CVODE difference quotients (fd)")
       ->check(CLI::IsMember({"autodiff", "fd"}));
 
+  IdentifyArgs id;
+  id.options.num_threads = std::max(1u, std::thread::hardware_concurrency());
+  CLI::App* identify = app.add_subcommand(
+      "identify", "identify theta up to scale from a log (t, q1..qn, u1,v1..): linear SVD, then Ceres");
+  identify->add_option("log", id.log, "CSV log (a trajectory.csv of uvs simulate is one)")->required();
+  identify->add_option("--scenario", id.src.file, "scenario with [robot] and [features] ([camera]: ground truth)");
+  identify->add_option("--preset", id.src.preset, "a built-in scenario for the robot and features");
+  identify->add_option("--set", id.src.overrides, "override a scenario value: section.key=value");
+  identify->add_option("-o,--output", id.out, "output folder (replaced atomically)")->required();
+  identify->add_option("--every", id.read.every, "use every N-th row")->check(CLI::PositiveNumber);
+  identify->add_option("--max-samples", id.read.max_samples, "thin evenly to at most this many samples")
+      ->check(CLI::NonNegativeNumber);
+  identify->add_option("--t-min", id.read.t_min, "time window start (s)");
+  identify->add_option("--t-max", id.read.t_max, "time window end (s)");
+  identify->add_option("--loss", id.loss, "robust loss")->check(CLI::IsMember({"huber", "cauchy", "none"}));
+  identify->add_option("--loss-scale", id.options.loss_scale, "robust loss scale (px)")->check(CLI::PositiveNumber);
+  identify->add_flag("--allow-rank-deficient", id.options.allow_rank_deficient,
+                     "go on when rank Y < 11 (exit code 0 instead of 4)");
+  identify->add_flag("--skip-bad-rows", id.read.skip_bad_rows, "skip, count and list bad rows");
+  identify->add_option("--compare", id.compare, "a simulation output folder: its theta-hat(T) beside the offline one");
+  identify->add_option("--threads", id.options.num_threads, "Ceres threads (default: all cores)")->check(CLI::PositiveNumber);
+
   CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios");
 
   try {
@@ -146,6 +217,7 @@ int main(int argc, char** argv) {
   try {
     if (model->parsed()) return RunModel(model_src, q_text, dq_text, model_out);
     if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian);
+    if (identify->parsed()) return RunIdentify(id);
     if (presets->parsed()) return RunPresets();
   } catch (const uvs::InputError& e) {
     std::cerr << "uvs: error: " << e.what() << "\n";

@@ -9,13 +9,17 @@ target_include_directories(test_core PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(test_core PRIVATE uvs_core ${orocos_kdl_LIBRARIES} GTest::gtest_main)
 gtest_discover_tests(test_core DISCOVERY_TIMEOUT 60)
 
-add_executable(test_io io/test_scenario.cpp)
+add_executable(test_io io/test_scenario.cpp io/test_log.cpp)
 target_link_libraries(test_io PRIVATE uvs_io GTest::gtest_main)
 gtest_discover_tests(test_io DISCOVERY_TIMEOUT 60)
 
 add_executable(test_sim sim/test_simulate.cpp)
 target_link_libraries(test_sim PRIVATE uvs_sim uvs_verify uvs_io GTest::gtest_main)
 gtest_discover_tests(test_sim DISCOVERY_TIMEOUT 60)
+
+add_executable(test_identify identify/test_identify.cpp)
+target_link_libraries(test_identify PRIVATE uvs_identify GTest::gtest_main)
+gtest_discover_tests(test_identify DISCOVERY_TIMEOUT 60)
 
 add_executable(test_cli cli/test_cli.cpp)
 target_compile_definitions(test_cli PRIVATE UVS_EXE="$<TARGET_FILE:uvs>"

@@ -187,3 +187,89 @@ TEST(CliSimulate, BadInputExitsTwoAndWritesNothing) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CliIdentify, IdentifiesTheCameraFromASimulationAndComparesOnline) {
+  const std::string dir = TempDir();
+  ASSERT_EQ(Uvs("simulate --preset thesis-sim2 --set sim.duration=10 -o " + dir + "/sim").code, 0);
+  const CommandResult r = Uvs("identify " + dir + "/sim/trajectory.csv --preset thesis-sim2 --every 5 --compare " +
+                              dir + "/sim -o " + dir + "/id");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("success"), std::string::npos) << r.out;
+  const std::string json = Slurp(dir + "/id/identification.json");
+  for (const char* key : {"\"singular_values\"", "\"observability\"", "\"rank\": 11", "\"iterations\"",
+                          "\"termination\"", "\"initial_cost\"", "\"final_cost\"", "\"inliers\"",
+                          "\"outlier_samples\"", "\"intrinsics_std\"", "\"reprojection_px\"", "\"truth\"",
+                          "\"angle_rad\"", "\"online\"", "\"angle_to_offline_rad\"", "\"R\"", "\"t\""})
+    EXPECT_NE(json.find(key), std::string::npos) << key;
+  const std::string yaml = Slurp(dir + "/id/camera.yaml");
+  for (const char* key : {"camera_matrix:", "distortion_model: plumb_bob", "rectification_matrix:",
+                          "projection_matrix:", "data: [800"})
+    EXPECT_NE(yaml.find(key), std::string::npos) << key << "\n" << yaml;
+  EXPECT_EQ(yaml.find("image_width"), std::string::npos);  // thesis-sim2 has no image size
+  const std::string res = Slurp(dir + "/id/residuals.csv");
+  EXPECT_EQ(res.rfind("sample,point,ru,rv,norm,weight\n", 0), 0u);
+}
+
+TEST(CliIdentify, CoplanarLogExitsFour) {
+  const std::string dir = TempDir();
+  // A turntable whose points all lie at one height: coplanar whatever the motion.
+  WriteFile(dir + "/table.toml", R"(name = "table"
+[robot]
+[[robot.links]]
+alpha = 0
+a = 0
+d = 0
+m = 1.0
+inertia = [0.01, 0.01, 0.01]
+[camera]
+au = 800
+av = 800
+u0 = 320
+v0 = 240
+R = [[0.8, 0.6, 0], [0.36, -0.48, -0.8], [-0.48, 0.64, -0.6]]
+t = [0, 0, 2]
+image_size = [640, 480]
+[estimate]
+au = 800
+av = 800
+u0 = 320
+v0 = 240
+R = [[0.8, 0.6, 0], [0.36, -0.48, -0.8], [-0.48, 0.64, -0.6]]
+[features]
+points = [[0.2, 0, 0], [0.3, 0.1, 0], [0.25, -0.1, 0]]
+[task]
+q0 = [0]
+dq0 = [1.0]
+desired_q = [0]
+[gains]
+Kp = 0
+Kv = 0.01
+K1 = 1
+K2 = 0
+[sim]
+duration = 2
+)");
+  ASSERT_EQ(Uvs("simulate " + dir + "/table.toml -o " + dir + "/sim").code, 0);
+  const CommandResult r = Uvs("identify " + dir + "/sim/trajectory.csv --scenario " + dir + "/table.toml -o " + dir + "/id");
+  EXPECT_EQ(r.code, 4) << r.out << r.err;
+  EXPECT_NE(r.err.find("the points lie in a plane: theta is not identifiable, rank 8 of 11"), std::string::npos) << r.err;
+  EXPECT_TRUE(Exists(dir + "/id/identification.json"));
+  EXPECT_EQ(Uvs("identify " + dir + "/sim/trajectory.csv --scenario " + dir +
+                "/table.toml --allow-rank-deficient -o " + dir + "/id2").code == 4, false);
+}
+
+TEST(CliIdentify, BadLogExitsTwoWithTheLine) {
+  const std::string dir = TempDir();
+  WriteFile(dir + "/bad.csv", "t,q1,q2,q3,u1,v1,u2,v2,u3,v3\n0,1,2,3,1,2,3,4,5,6\n0.1,1,2,nan,1,2,3,4,5,6\n");
+  const CommandResult r = Uvs("identify " + dir + "/bad.csv --preset thesis-sim2 -o " + dir + "/id");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("bad.csv:3"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists(dir + "/id/identification.json"));
+  const CommandResult s = Uvs("identify " + dir + "/bad.csv --preset thesis-sim2 --skip-bad-rows -o " + dir + "/id");
+  EXPECT_NE(s.err.find("skipped line 3"), std::string::npos) << s.err;
+  EXPECT_EQ(s.code, 4);  // one sample of 3 points: fewer than 6 distinct points
+}
+
+}  // namespace

@@ -1,0 +1,51 @@
+// Speed of `uvs identify`: 100 000 samples of 3 points (0.5 px noise). Goals (issue 4): the
+// linear stage under 100 ms, the whole identification under 1 s.
+#include <random>
+
+#include <benchmark/benchmark.h>
+
+#include "identify/identify.hpp"
+#include "io/scenario_io.hpp"
+
+namespace {
+
+uvs::IdentificationData MakeLog(const uvs::Scenario& s, int n) {
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  std::normal_distribution<double> g(0.0, 0.5);
+  uvs::IdentificationData d;
+  const uvs::Vector12d theta = s.camera.Theta();
+  for (int k = 0; k < n; ++k) {
+    uvs::VectorNd q = s.task.q0;
+    for (int i = 0; i < 3; ++i) q(i) += u(rng);
+    Eigen::VectorXd px = uvs::ProjectFeatures(s.robot, s.features, theta, q).xi;
+    for (int i = 0; i < px.size(); ++i) px(i) += g(rng);
+    d.t.push_back(0.01 * k);
+    d.q.push_back(q);
+    d.pixels.push_back(px);
+  }
+  return d;
+}
+
+void BM_Identify100k(benchmark::State& state) {
+  const uvs::Scenario s = uvs::LoadScenarioPreset("thesis-sim2");
+  const uvs::IdentificationData d = MakeLog(s, 100000);
+  uvs::IdentifyOptions o;
+  o.num_threads = static_cast<int>(state.range(0));
+  o.compute_covariance = state.range(1) != 0;
+  uvs::IdentifyResult r;
+  double lin = 0, all = 0;
+  for (auto _ : state) {
+    uvs::Identify(o, s.robot, s.features, d, s.camera.Theta(), &r);
+    lin += r.summary.linear_wall_time_s;
+    all += r.summary.wall_time_s;
+  }
+  state.counters["linear_ms"] = 1e3 * lin / state.iterations();
+  state.counters["total_ms"] = 1e3 * all / state.iterations();
+  state.counters["iterations"] = r.summary.iterations;
+}
+BENCHMARK(BM_Identify100k)->Args({1, 1})->Args({2, 1})->Args({1, 0})->Unit(benchmark::kMillisecond)->Iterations(3);
+
+}  // namespace
+
+BENCHMARK_MAIN();

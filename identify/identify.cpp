@@ -1,0 +1,473 @@
+#include "identify/identify.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/QR>
+#include <Eigen/SVD>
+#include <ceres/ceres.h>
+
+#include "core/law.hpp"
+
+namespace uvs {
+namespace {
+
+struct Observation {
+  Vector3d x;   // base frame, m
+  Vector2d xi;  // px
+  int sample, point;
+};
+
+// Hartley normalization: points centred and scaled to mean norm sqrt(3), pixels to sqrt(2).
+// With xbar' = T3 xbar and xi' = T2 xi, M' = T2 M T3^-1 projects x' to xi'.
+struct Normalization {
+  Eigen::Matrix4d T3 = Eigen::Matrix4d::Identity();
+  Eigen::Matrix3d T2 = Eigen::Matrix3d::Identity();
+  double s2 = 1.0;  // pixel scale: a normalized pixel residual times 1/s2 is in px
+  Vector3d Point(const Vector3d& x) const { return (T3 * x.homogeneous()).head<3>(); }
+  Vector2d Pixel(const Vector2d& xi) const { return (T2 * xi.homogeneous()).head<2>(); }
+  Matrix34d Denormalize(const Matrix34d& Mn) const { return T2.inverse() * Mn * T3; }
+};
+
+Normalization Normalize(const std::vector<Observation>& obs) {
+  Vector3d c3 = Vector3d::Zero();
+  Vector2d c2 = Vector2d::Zero();
+  for (const Observation& o : obs) {
+    c3 += o.x;
+    c2 += o.xi;
+  }
+  c3 /= obs.size();
+  c2 /= obs.size();
+  double d3 = 0.0, d2 = 0.0;
+  for (const Observation& o : obs) {
+    d3 += (o.x - c3).norm();
+    d2 += (o.xi - c2).norm();
+  }
+  d3 /= obs.size();
+  d2 /= obs.size();
+  Normalization n;
+  const double s3 = d3 > 0 ? std::sqrt(3.0) / d3 : 1.0;
+  n.s2 = d2 > 0 ? std::sqrt(2.0) / d2 : 1.0;
+  n.T3.topLeftCorner<3, 3>() *= s3;
+  n.T3.topRightCorner<3, 1>() = -s3 * c3;
+  n.T2.topLeftCorner<2, 2>() *= n.s2;
+  n.T2.topRightCorner<2, 1>() = -n.s2 * c2;
+  return n;
+}
+
+// The reprojection residual of one observation in px, in normalized coordinates:
+// r = (pi(M' xbar') - xi'_measured) / s2, with its exact Jacobian d r / d theta'.
+class ReprojectionCost final : public ceres::SizedCostFunction<2, 12> {
+ public:
+  ReprojectionCost(const Vector3d& xn, const Vector2d& xin, double s2) : xn_(xn), xin_(xin), inv_s2_(1.0 / s2) {}
+  bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override {
+    const double* m = params[0];
+    const Eigen::Vector4d xb = xn_.homogeneous();
+    const double a = m[0] * xb(0) + m[1] * xb(1) + m[2] * xb(2) + m[3];
+    const double b = m[4] * xb(0) + m[5] * xb(1) + m[6] * xb(2) + m[7];
+    const double c = m[8] * xb(0) + m[9] * xb(1) + m[10] * xb(2) + m[11];
+    if (!(std::abs(c) > 1e-300)) return false;
+    residuals[0] = (a / c - xin_(0)) * inv_s2_;
+    residuals[1] = (b / c - xin_(1)) * inv_s2_;
+    if (jacobians && jacobians[0]) {
+      double* J = jacobians[0];  // row-major 2 x 12
+      std::fill(J, J + 24, 0.0);
+      for (int k = 0; k < 4; ++k) {
+        J[k] = xb(k) / c * inv_s2_;
+        J[8 + k] = -a * xb(k) / (c * c) * inv_s2_;
+        J[12 + 4 + k] = xb(k) / c * inv_s2_;
+        J[12 + 8 + k] = -b * xb(k) / (c * c) * inv_s2_;
+      }
+    }
+    return true;
+  }
+
+ private:
+  Vector3d xn_;
+  Vector2d xin_;
+  double inv_s2_;
+};
+
+Vector12d ToTheta(const Matrix34d& M) { return ThetaFromMatrix(M); }
+
+// r = R (theta' - theta'_0): a block with the Jacobian R, for the covariance problem.
+struct LinearFactor {
+  LinearFactor(const Eigen::Matrix<double, 12, 12>& R, const double* x0) : R_(R) {
+    for (int k = 0; k < 12; ++k) x0_(k) = x0[k];
+  }
+  template <class T> bool operator()(const T* x, T* r) const {
+    for (int i = 0; i < 12; ++i) {
+      r[i] = T(0);
+      for (int k = i; k < 12; ++k) r[i] += R_(i, k) * (x[k] - x0_(k));
+    }
+    return true;
+  }
+  Eigen::Matrix<double, 12, 12> R_;
+  Eigen::Matrix<double, 12, 1> x0_;
+};
+
+// theta normalized per spec §10: |m3bar| = 1, depths of the data positive.
+Vector12d NormalizeTheta(const Vector12d& theta, const std::vector<Vector3d>& pts) {
+  Matrix34d M = MatrixFromTheta(theta);
+  M /= M.block<1, 3>(2, 0).norm();
+  double depth = 0.0;
+  for (const Vector3d& x : pts) depth += M.block<1, 3>(2, 0).dot(x) + M(2, 3);
+  if (depth < 0.0) M = -M;
+  return ThetaFromMatrix(M);
+}
+
+Eigen::Matrix<double, 5, 1> IntrinsicsOf(const CameraDecomposition& d) {
+  Eigen::Matrix<double, 5, 1> v;
+  v << d.K.au, d.K.av, d.K.u0, d.K.v0, d.K.skew;
+  return v;
+}
+
+}  // namespace
+
+bool IdentifyOptions::IsValid(std::string* why) const {
+  auto fail = [why](const char* s) {
+    if (why) *why = s;
+    return false;
+  };
+  if (!(loss_scale > 0.0)) return fail("loss_scale must be > 0");
+  if (max_iterations < 1) return fail("max_iterations must be >= 1");
+  if (num_threads < 1) return fail("num_threads must be >= 1");
+  if (!(rank_noise_factor >= 1.0)) return fail("rank_noise_factor must be >= 1");
+  if (!(rank_rel_tol > 0.0)) return fail("rank_rel_tol must be > 0");
+  if (!(coplanar_tol > 0.0)) return fail("coplanar_tol must be > 0");
+  return true;
+}
+
+const char* ToString(IdentifyStatus s) {
+  switch (s) {
+    case IdentifyStatus::kNotRun: return "not_run";
+    case IdentifyStatus::kSuccess: return "success";
+    case IdentifyStatus::kNoConvergence: return "no_convergence";
+    case IdentifyStatus::kNotIdentifiable: return "not_identifiable";
+    case IdentifyStatus::kFailed: return "failed";
+  }
+  return "unknown";
+}
+
+std::string IdentifySummary::BriefReport() const {
+  std::ostringstream os;
+  os.precision(5);
+  os << ToString(status) << ": " << samples << " samples, rank " << rank << " of 11";
+  if (status == IdentifyStatus::kSuccess || status == IdentifyStatus::kNoConvergence) {
+    os << ", au " << camera.K.au << " av " << camera.K.av << " u0 " << camera.K.u0 << " v0 "
+       << camera.K.v0 << ", rms " << rms_px << " px, " << (inliers) << " inliers of " << observations;
+    if (has_truth) os << ", angle to truth " << angle_rad << " rad";
+  } else {
+    os << " (" << message << ")";
+  }
+  return os.str();
+}
+
+void Identify(const IdentifyOptions& options, const RobotModel& robot, const Features& features,
+              const IdentificationData& data, const std::optional<Vector12d>& truth,
+              IdentifyResult* result) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("IdentifyOptions: " + why);
+  *result = IdentifyResult{};
+  IdentifySummary& sum = result->summary;
+  const auto wall0 = std::chrono::steady_clock::now();
+  const int p = features.p();
+  sum.samples = data.size();
+
+  // Observations: every point of every sample, positioned by forward kinematics.
+  std::vector<Observation> obs;
+  obs.reserve(static_cast<std::size_t>(data.size()) * p);
+  std::vector<Vector3d> pts;
+  pts.reserve(obs.capacity());
+  for (int j = 0; j < data.size(); ++j) {
+    RobotData<double> rd;
+    ComputeKinematics(robot, data.q[j], &rd);
+    FeatureData<double> fd;
+    ComputeFeatures(features, rd, &fd);
+    for (int i = 0; i < p; ++i) {
+      obs.push_back({fd.x[i], data.pixels[j].segment<2>(2 * i), j, i});
+      pts.push_back(fd.x[i]);
+    }
+  }
+  sum.observations = static_cast<int>(obs.size());
+
+  // Distinct 3-D points (up to the 6 that Proposition 2 needs).
+  std::vector<Vector3d> distinct;
+  for (const Vector3d& x : pts) {
+    bool seen = false;
+    for (const Vector3d& d : distinct) seen = seen || (x - d).norm() < 1e-9;
+    if (!seen) distinct.push_back(x);
+    if (distinct.size() >= 6) break;
+  }
+  sum.distinct_points = static_cast<int>(distinct.size());
+  if (distinct.size() < 6) {
+    sum.status = IdentifyStatus::kNotIdentifiable;
+    sum.message = "fewer than 6 distinct points (" + std::to_string(distinct.size()) +
+                  "): theta is not identifiable";
+    return;
+  }
+
+  // Coplanarity, tested directly on the centred points.
+  {
+    Vector3d c = Vector3d::Zero();
+    for (const Vector3d& x : pts) c += x;
+    c /= pts.size();
+    Matrix3d S = Matrix3d::Zero();
+    for (const Vector3d& x : pts) S.noalias() += (x - c) * (x - c).transpose();
+    const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Matrix3d>(S).eigenvalues();
+    sum.planarity = std::sqrt(std::max(0.0, ev(0)) / ev(2));
+    sum.coplanar = sum.planarity < options.coplanar_tol;
+  }
+
+  // Linear stage on the normalized stack: a streaming QR keeps only R (12 x 12), so the
+  // 2N x 12 stack is never held whole.
+  const Normalization nz = Normalize(obs);
+  constexpr int kChunk = 2048;
+  // Singular values of the normalized stack of (point, pixel) pairs by a streaming QR that
+  // keeps only R (12 x 12), so the 2N x 12 stack is never held whole.
+  auto stack_svd = [&](auto&& pixel_of, Eigen::Matrix<double, 12, 12>* V, std::size_t stride) {
+    Eigen::Matrix<double, Eigen::Dynamic, 12> buf(12 + 2 * kChunk, 12);
+    int rows = 0;
+    auto flush = [&]() {
+      if (rows <= 12) return;
+      Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 12>> qr(buf.topRows(rows));
+      const Eigen::Matrix<double, 12, 12> R = qr.matrixQR().topRows<12>().triangularView<Eigen::Upper>();
+      buf.topRows<12>() = R;
+      rows = 12;
+    };
+    for (std::size_t k = 0; k < obs.size(); k += stride) {
+      const Observation& o = obs[k];
+      if (rows + 2 > buf.rows()) flush();
+      buf.middleRows<2>(rows) = ProjectionRegressor<double>(nz.Point(o.x), nz.Pixel(pixel_of(o)));
+      rows += 2;
+    }
+    // rows >= 12 here: at least 6 distinct points give at least 12 rows.
+    const Eigen::Matrix<double, Eigen::Dynamic, 12> Rf = buf.topRows(rows);
+    Eigen::JacobiSVD<Eigen::Matrix<double, Eigen::Dynamic, 12>> svd(Rf, V ? Eigen::ComputeFullV : 0);
+    if (V) *V = svd.matrixV();
+    return Eigen::Matrix<double, 12, 1>(svd.singularValues());
+  };
+  Eigen::Matrix<double, 12, 12> V;
+  sum.singular_values = stack_svd([](const Observation& o) { return o.xi; }, &V, 1);
+  const Eigen::Matrix<double, 12, 1>& sv = sum.singular_values;
+  sum.observability = sv(10) / sv(0);
+  const double noise_floor = std::max(options.rank_noise_factor * sv(11), options.rank_rel_tol * sv(0));
+  for (int k = 0; k < 11; ++k) sum.rank_measured += sv(k) > noise_floor;
+  Vector12d theta_n = V.col(11);
+  const Vector12d theta_lin = NormalizeTheta(ToTheta(nz.Denormalize(MatrixFromTheta(theta_n))), pts);
+  sum.theta_linear = theta_lin;
+  // The consistent stack needs a physical camera to reproject with; a degenerate linear
+  // estimate (as coplanar data give: a 4-dimensional null space) falls back to the noise rule.
+  bool physical = DecomposeTheta(theta_lin, pts).valid;
+  for (const Vector3d& x : pts) physical = physical && theta_lin.segment<3>(8).dot(x) + theta_lin(11) > 0.0;
+  if (!physical) {
+    sum.rank = sum.rank_measured;
+  } else {
+    // The rank of a configuration is decided on an even subsample of it (all of it up to
+    // rank_max_observations): the observations stay spread over the whole log.
+    const std::size_t stride = 1 + obs.size() / std::max(6, options.rank_max_observations);
+    const Eigen::Matrix<double, 12, 1> sc = stack_svd(
+        [&](const Observation& o) {
+          double z;
+          Vector2d xi;
+          Project(theta_lin, o.x, &z, &xi);
+          return xi;
+        },
+        nullptr, stride);
+    for (int k = 0; k < 11; ++k) sum.rank += sc(k) > options.rank_rel_tol * sc(0);
+  }
+  sum.linear_wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (sum.coplanar || sum.rank < 11) {
+    const std::string what = sum.coplanar ? "the points lie in a plane: theta is not identifiable"
+                                          : "theta is not identifiable";
+    sum.message = what + ", rank " + std::to_string(sum.rank) + " of 11";
+    if (!options.allow_rank_deficient) {
+      sum.status = IdentifyStatus::kNotIdentifiable;
+      return;
+    }
+    sum.warnings.push_back(sum.message + " (--allow-rank-deficient: going on)");
+  }
+  {
+    double ss = 0.0;
+    for (const Observation& o : obs) {
+      double z;
+      Vector2d xi;
+      Project(theta_lin, o.x, &z, &xi);
+      ss += (xi - o.xi).squaredNorm();
+    }
+    sum.linear_rms_px = std::sqrt(ss / obs.size());
+  }
+
+  // Nonlinear stage: the reprojection error over M' on the unit sphere, robust per observation.
+  double params[12];
+  for (int k = 0; k < 12; ++k) params[k] = theta_n(k);
+  // The loss objects are shared by all residual blocks; Problem does not own them.
+  std::unique_ptr<ceres::LossFunction> loss;
+  if (options.loss == RobustLoss::kHuber) loss = std::make_unique<ceres::HuberLoss>(options.loss_scale);
+  if (options.loss == RobustLoss::kCauchy) loss = std::make_unique<ceres::CauchyLoss>(options.loss_scale);
+  ceres::Problem::Options popt;
+  popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  popt.disable_all_safety_checks = true;  // 2N blocks of one shape, built here
+  ceres::Problem problem(popt);
+  for (const Observation& o : obs)
+    problem.AddResidualBlock(new ReprojectionCost(nz.Point(o.x), nz.Pixel(o.xi), nz.s2), loss.get(), params);
+  problem.SetManifold(params, new ceres::SphereManifold<12>());
+  ceres::Solver::Options sopt;
+  sopt.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // 12 parameters
+  sopt.max_num_iterations = options.max_iterations;
+  sopt.num_threads = options.num_threads;
+  sopt.function_tolerance = 1e-13;
+  sopt.gradient_tolerance = 1e-13;
+  sopt.parameter_tolerance = 1e-13;
+  sopt.jacobi_scaling = false;  // the Hartley normalization has already scaled the problem
+  sopt.logging_type = ceres::SILENT;
+  ceres::Solver::Summary cs;
+  ceres::Solve(sopt, &problem, &cs);
+  sum.iterations = static_cast<int>(cs.iterations.size());
+  sum.termination = ceres::TerminationTypeToString(cs.termination_type);
+  sum.initial_cost = cs.initial_cost;
+  sum.final_cost = cs.final_cost;
+  if (!cs.IsSolutionUsable()) {
+    sum.status = IdentifyStatus::kFailed;
+    sum.message = "Ceres: " + cs.message;
+    return;
+  }
+  Vector12d theta_opt_n;
+  for (int k = 0; k < 12; ++k) theta_opt_n(k) = params[k];
+  sum.theta = NormalizeTheta(ToTheta(nz.Denormalize(MatrixFromTheta(theta_opt_n))), pts);
+  sum.camera = DecomposeTheta(sum.theta, pts);
+
+  // Residuals, robust weights, inliers.
+  std::vector<double> norms;
+  norms.reserve(obs.size());
+  result->residuals.reserve(obs.size());
+  double ss = 0.0;
+  std::vector<char> flagged(data.size(), 0);
+  for (const Observation& o : obs) {
+    double z;
+    Vector2d xi;
+    Project(sum.theta, o.x, &z, &xi);
+    const Vector2d r = o.xi - xi;
+    ObservationResidual res;
+    res.sample = o.sample;
+    res.point = o.point;
+    res.ru = r(0);
+    res.rv = r(1);
+    if (loss) {
+      double rho[3];
+      loss->Evaluate(r.squaredNorm(), rho);
+      res.weight = rho[1];
+    }
+    result->residuals.push_back(res);
+    norms.push_back(r.norm());
+    ss += r.squaredNorm();
+    if (r.norm() < 3.0 * options.loss_scale) {
+      ++sum.inliers;
+    } else {
+      flagged[o.sample] = 1;
+    }
+  }
+  for (int j = 0; j < data.size(); ++j)
+    if (flagged[j]) sum.outlier_samples.push_back(j);
+  sum.rms_px = std::sqrt(ss / obs.size());
+  sum.max_px = *std::max_element(norms.begin(), norms.end());
+  std::nth_element(norms.begin(), norms.begin() + norms.size() / 2, norms.end());
+  sum.median_px = norms[norms.size() / 2];
+
+  // Standard deviations of the intrinsics: ceres::Covariance of theta' (ambient, 12 x 12),
+  // scaled by s^2 = 2 cost / (2N - 11), through the Jacobian of theta' -> (au, av, u0, v0, skew)
+  // by central differences (the map is smooth and scale-free).
+  //
+  // The covariance depends on the data only through J^T W J (J: 2N x 12, W: the robust
+  // weights rho'). ceres::Covariance on the full problem needs a QR or SVD of the 2N x 12
+  // Jacobian (2 s for N = 300 000); it gets the same J^T W J from an equivalent problem whose
+  // residual blocks are the 12 x 12 triangular factors R_c of chunks of sqrt(W) J
+  // (sum_c R_c^T R_c = J^T W J exactly), which costs milliseconds.
+  if (options.compute_covariance && sum.camera.valid) {
+    std::vector<Eigen::Matrix<double, 12, 12>> factors;
+    {
+      Eigen::Matrix<double, Eigen::Dynamic, 12> buf(12 + 2 * kChunk, 12);
+      int rows = 0;
+      auto flush = [&]() {
+        if (rows == 0) return;
+        Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 12>> qr(buf.topRows(rows));
+        Eigen::Matrix<double, 12, 12> R = Eigen::Matrix<double, 12, 12>::Zero();
+        const int k = std::min(rows, 12);
+        R.topRows(k) = qr.matrixQR().topRows(k).triangularView<Eigen::Upper>();
+        factors.push_back(R);
+        rows = 0;
+      };
+      double r2[2], J[24];
+      double* jac[1] = {J};
+      const double* par[1] = {params};
+      for (std::size_t o = 0; o < obs.size(); ++o) {
+        if (rows + 2 > buf.rows()) flush();
+        const ReprojectionCost cost(nz.Point(obs[o].x), nz.Pixel(obs[o].xi), nz.s2);
+        cost.Evaluate(par, r2, jac);
+        const double w = std::sqrt(std::max(0.0, result->residuals[o].weight));
+        buf.middleRows<2>(rows) = w * Eigen::Map<Eigen::Matrix<double, 2, 12, Eigen::RowMajor>>(J);
+        rows += 2;
+      }
+      flush();
+    }
+    ceres::Problem::Options cpo;
+    ceres::Problem cov_problem(cpo);
+    double cov_params[12];
+    std::copy(params, params + 12, cov_params);
+    for (const auto& R : factors)
+      cov_problem.AddResidualBlock(new ceres::AutoDiffCostFunction<LinearFactor, 12, 12>(new LinearFactor(R, params)),
+                                   nullptr, cov_params);
+    cov_problem.SetManifold(cov_params, new ceres::SphereManifold<12>());
+    ceres::Covariance::Options copt;
+    copt.num_threads = options.num_threads;
+    copt.algorithm_type = ceres::DENSE_SVD;  // a few thousand rows by 12
+    ceres::Covariance cov(copt);
+    std::vector<std::pair<const double*, const double*>> blocks = {{cov_params, cov_params}};
+    if (cov.Compute(blocks, &cov_problem)) {
+      Eigen::Matrix<double, 12, 12, Eigen::RowMajor> C;
+      cov.GetCovarianceBlock(cov_params, cov_params, C.data());
+      sum.s2 = 2.0 * cs.final_cost / (2.0 * obs.size() - 11.0);
+      Eigen::Matrix<double, 5, 12> J;
+      const double h = 1e-6;
+      for (int k = 0; k < 12; ++k) {
+        Vector12d tp = theta_opt_n, tm = theta_opt_n;
+        tp(k) += h;
+        tm(k) -= h;
+        const CameraDecomposition dp =
+            DecomposeTheta(NormalizeTheta(ToTheta(nz.Denormalize(MatrixFromTheta(tp))), pts), pts);
+        const CameraDecomposition dm =
+            DecomposeTheta(NormalizeTheta(ToTheta(nz.Denormalize(MatrixFromTheta(tm))), pts), pts);
+        J.col(k) = (IntrinsicsOf(dp) - IntrinsicsOf(dm)) / (2 * h);
+      }
+      const Eigen::Matrix<double, 5, 5> Ci = J * C * J.transpose() * sum.s2;
+      sum.intrinsics_std = Ci.diagonal().cwiseMax(0.0).cwiseSqrt();
+    } else {
+      sum.warnings.push_back("ceres::Covariance failed: the Jacobian is rank deficient");
+    }
+  }
+
+  if (truth) {
+    sum.has_truth = true;
+    sum.angle_rad = ThetaAngle(sum.theta, *truth);
+    sum.relative_error = ThetaRelativeError(sum.theta, *truth);
+    sum.linear_angle_rad = ThetaAngle(theta_lin, *truth);
+    sum.linear_relative_error = ThetaRelativeError(theta_lin, *truth);
+    const CameraDecomposition dt = DecomposeTheta(*truth, pts);
+    if (dt.valid && sum.camera.valid) sum.intrinsics_error = IntrinsicsOf(sum.camera) - IntrinsicsOf(dt);
+  }
+  if (cs.termination_type == ceres::CONVERGENCE) {
+    sum.status = IdentifyStatus::kSuccess;
+    sum.message = "converged: " + cs.message;
+  } else {
+    sum.status = IdentifyStatus::kNoConvergence;
+    sum.message = "the nonlinear stage did not converge: " + cs.message;
+  }
+  if (!sum.camera.valid) sum.warnings.push_back("decomposition: " + sum.camera.message);
+  sum.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+}
+
+}  // namespace uvs

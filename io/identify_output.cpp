@@ -1,0 +1,160 @@
+#include "io/identify_output.hpp"
+
+#include <cstdio>
+#include <sstream>
+
+#include "io/csv_io.hpp"
+#include "io/errors.hpp"
+#include "io/output_dir.hpp"
+
+namespace uvs {
+namespace {
+
+template <class Derived> nlohmann::json Arr(const Eigen::MatrixBase<Derived>& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int i = 0; i < v.size(); ++i) a.push_back(v(i));
+  return a;
+}
+
+template <class Derived> nlohmann::json Rows(const Eigen::MatrixBase<Derived>& M) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int r = 0; r < M.rows(); ++r) a.push_back(Arr(M.row(r)));
+  return a;
+}
+
+nlohmann::json IntrinsicsJson(const Intrinsics& k) {
+  return {{"au", k.au}, {"av", k.av}, {"u0", k.u0}, {"v0", k.v0}, {"skew", k.skew}};
+}
+
+nlohmann::json CameraJson(const CameraDecomposition& d) {
+  nlohmann::json j;
+  j["valid"] = d.valid;
+  if (!d.valid) j["message"] = d.message;
+  j["intrinsics"] = IntrinsicsJson(d.K);
+  j["R"] = Rows(d.R);
+  j["t"] = Arr(d.t);
+  j["M"] = Rows(d.M_normalized);
+  return j;
+}
+
+std::string Num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.12g", v);
+  return buf;
+}
+
+}  // namespace
+
+OnlineEstimate ReadOnlineEstimate(const std::string& dir) {
+  const std::string path = dir + "/trajectory.csv";
+  const CsvTable t = ReadCsvFile(path);
+  OnlineEstimate o;
+  o.dir = dir;
+  if (t.rows.empty()) throw InputError(path, 0, "", "a trajectory with rows", "none");
+  const int ct = t.Column("t");
+  o.t = ct >= 0 ? t.rows.back()[ct] : 0.0;
+  for (int k = 0; k < 12; ++k) {
+    const std::string name = "theta" + std::to_string(k + 1);
+    const int c = t.Column(name);
+    if (c < 0) throw InputError(path, 1, name, "a column '" + name + "' (theta-hat)", "none");
+    o.theta_hat(k) = t.rows.back()[c];
+  }
+  return o;
+}
+
+nlohmann::json IdentificationJson(const IdentifyResult& r, const LogReadReport& log,
+                                  const std::optional<Vector12d>& truth,
+                                  const std::optional<OnlineEstimate>& online) {
+  const IdentifySummary& s = r.summary;
+  nlohmann::json j;
+  j["status"] = ToString(s.status);
+  j["message"] = s.message;
+  j["warnings"] = s.warnings;
+  j["log"] = {{"rows_read", log.rows_read}, {"rows_used", log.rows_used},
+              {"rows_skipped", log.skipped.size()}, {"skipped", log.skipped}};
+  j["samples"] = s.samples;
+  j["observations"] = s.observations;
+  j["linear"] = {{"singular_values", Arr(s.singular_values)},
+                 {"observability", s.observability},
+                 {"rank", s.rank},
+                 {"rank_measured", s.rank_measured},
+                 {"coplanar", s.coplanar},
+                 {"planarity", s.planarity},
+                 {"theta", Arr(s.theta_linear)},
+                 {"rms_px", s.linear_rms_px}};
+  j["nonlinear"] = {{"iterations", s.iterations},
+                    {"termination", s.termination},
+                    {"initial_cost", s.initial_cost},
+                    {"final_cost", s.final_cost},
+                    {"inliers", s.inliers},
+                    {"outlier_samples", s.outlier_samples}};
+  j["theta"] = Arr(s.theta);
+  j["camera"] = CameraJson(s.camera);
+  j["intrinsics_std"] = {{"au", s.intrinsics_std(0)}, {"av", s.intrinsics_std(1)},
+                         {"u0", s.intrinsics_std(2)}, {"v0", s.intrinsics_std(3)},
+                         {"skew", s.intrinsics_std(4)}, {"s2", s.s2}};
+  j["reprojection_px"] = {{"rms", s.rms_px}, {"median", s.median_px}, {"max", s.max_px}};
+  j["wall_time_s"] = s.wall_time_s;
+  j["linear_wall_time_s"] = s.linear_wall_time_s;
+  if (s.has_truth) {
+    j["truth"] = {{"theta", Arr(*truth)},
+                  {"angle_rad", s.angle_rad},
+                  {"relative_error", s.relative_error},
+                  {"linear_angle_rad", s.linear_angle_rad},
+                  {"linear_relative_error", s.linear_relative_error},
+                  {"intrinsics_error", {{"au", s.intrinsics_error(0)}, {"av", s.intrinsics_error(1)},
+                                        {"u0", s.intrinsics_error(2)}, {"v0", s.intrinsics_error(3)},
+                                        {"skew", s.intrinsics_error(4)}}}};
+  }
+  if (online) {
+    nlohmann::json o;
+    o["dir"] = online->dir;
+    o["t"] = online->t;
+    o["theta_hat"] = Arr(online->theta_hat);
+    o["angle_to_offline_rad"] = ThetaAngle(online->theta_hat, s.theta);
+    o["relative_error_to_offline"] = ThetaRelativeError(online->theta_hat, s.theta);
+    if (truth) {
+      o["angle_to_truth_rad"] = ThetaAngle(online->theta_hat, *truth);
+      o["relative_error_to_truth"] = ThetaRelativeError(online->theta_hat, *truth);
+    }
+    o["camera"] = CameraJson(DecomposeTheta(online->theta_hat));
+    j["online"] = o;
+  }
+  return j;
+}
+
+std::string CameraYaml(const CameraDecomposition& cam, int width, int height) {
+  const Intrinsics& k = cam.K;
+  std::ostringstream os;
+  os << "# Identified by uvs identify: K-hat of the decomposition M-hat = K [R | t] (spec §10).\n"
+     << "# The extrinsics R-hat, t-hat are in identification.json.\n";
+  if (width > 0 && height > 0) os << "image_width: " << width << "\nimage_height: " << height << "\n";
+  os << "camera_name: uvs_identified\n"
+     << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [" << Num(k.au) << ", " << Num(k.skew) << ", "
+     << Num(k.u0) << ", 0, " << Num(k.av) << ", " << Num(k.v0) << ", 0, 0, 1]\n"
+     << "distortion_model: plumb_bob\n"
+     << "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [0, 0, 0, 0, 0]\n"
+     << "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n"
+     << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: [" << Num(k.au) << ", " << Num(k.skew)
+     << ", " << Num(k.u0) << ", 0, 0, " << Num(k.av) << ", " << Num(k.v0) << ", 0, 0, 0, 1, 0]\n";
+  return os.str();
+}
+
+void WriteIdentificationOutput(const std::string& dir, const IdentifyResult& r,
+                               const LogReadReport& log, const std::optional<Vector12d>& truth,
+                               const std::optional<OnlineEstimate>& online, int width, int height) {
+  OutputDir out(dir);
+  out.Write("identification.json", IdentificationJson(r, log, truth, online).dump(2) + "\n");
+  if (r.summary.status == IdentifyStatus::kSuccess || r.summary.status == IdentifyStatus::kNoConvergence) {
+    out.Write("camera.yaml", CameraYaml(r.summary.camera, width, height));
+    std::vector<std::vector<double>> rows;
+    rows.reserve(r.residuals.size());
+    for (const ObservationResidual& o : r.residuals)
+      rows.push_back({static_cast<double>(o.sample), static_cast<double>(o.point + 1), o.ru, o.rv,
+                      std::hypot(o.ru, o.rv), o.weight});
+    out.Write("residuals.csv", FormatCsv({"sample", "point", "ru", "rv", "norm", "weight"}, rows));
+  }
+  out.Commit();
+}
+
+}  // namespace uvs

@@ -1,0 +1,127 @@
+#include "io/log_io.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "io/errors.hpp"
+
+namespace uvs {
+namespace {
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> f;
+  std::string cur;
+  for (char c : line) {
+    if (c == ',') {
+      f.push_back(cur);
+      cur.clear();
+    } else if (c != '\r' && c != ' ' && c != '\t') {
+      cur += c;
+    }
+  }
+  f.push_back(cur);
+  return f;
+}
+
+}  // namespace
+
+IdentificationData ReadIdentificationLog(const std::string& path, int n, int p,
+                                         const LogReadOptions& options, LogReadReport* report) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, 0, "", "a readable CSV log", "cannot open it");
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(path, 1, "", "a header row t,q1..qn,u1,v1..", "an empty file");
+  const std::vector<std::string> header = SplitCsv(line);
+  std::vector<std::string> want{"t"};
+  for (int i = 1; i <= n; ++i) want.push_back("q" + std::to_string(i));
+  for (int i = 1; i <= p; ++i) {
+    want.push_back("u" + std::to_string(i));
+    want.push_back("v" + std::to_string(i));
+  }
+  std::vector<int> col;
+  for (const std::string& w : want) {
+    int c = -1;
+    for (std::size_t k = 0; k < header.size(); ++k)
+      if (header[k] == w) c = static_cast<int>(k);
+    if (c < 0) {
+      std::string found = line.size() > 80 ? line.substr(0, 77) + "..." : line;
+      throw InputError(path, 1, w, "a column '" + w + "' (log: t, q1..q" + std::to_string(n) +
+                                       ", u1,v1..u" + std::to_string(p) + ",v" + std::to_string(p) + ")",
+                       "header " + found);
+    }
+    col.push_back(c);
+  }
+
+  struct Row {
+    double t;
+    VectorNd q;
+    Eigen::VectorXd px;
+  };
+  std::vector<Row> good;
+  LogReadReport rep;
+  int lineno = 1;
+  double t_last = -std::numeric_limits<double>::infinity();
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    ++rep.rows_read;
+    const std::vector<std::string> f = SplitCsv(line);
+    std::string bad, key;
+    if (f.size() != header.size()) {
+      bad = std::to_string(f.size()) + " fields where the header has " + std::to_string(header.size());
+    }
+    std::vector<double> v(want.size());
+    for (std::size_t k = 0; k < want.size() && bad.empty(); ++k) {
+      const std::string& s = f[col[k]];
+      char* end = nullptr;
+      v[k] = std::strtod(s.c_str(), &end);
+      if (s.empty() || *end != '\0' || !std::isfinite(v[k])) {
+        key = want[k];
+        bad = "a finite number in column '" + want[k] + "', found \"" + s + "\"";
+      }
+    }
+    if (bad.empty() && v[0] < t_last) {
+      key = "t";
+      bad = "time going forward, found t = " + std::to_string(v[0]) + " after " + std::to_string(t_last);
+    }
+    if (!bad.empty()) {
+      if (!options.skip_bad_rows) {
+        throw InputError(path, lineno, key, key.empty() ? "as many fields as the header" : "a good row",
+                         bad);
+      }
+      rep.skipped.push_back("line " + std::to_string(lineno) + ": " + bad);
+      continue;
+    }
+    t_last = v[0];
+    if (v[0] < options.t_min || v[0] > options.t_max) continue;
+    Row r;
+    r.t = v[0];
+    r.q.resize(n);
+    for (int i = 0; i < n; ++i) r.q(i) = v[1 + i];
+    r.px.resize(2 * p);
+    for (int i = 0; i < 2 * p; ++i) r.px(i) = v[1 + n + i];
+    good.push_back(std::move(r));
+  }
+  // Subsampling: every N-th row, then an even thinning to max_samples.
+  std::vector<const Row*> kept;
+  for (std::size_t k = 0; k < good.size(); k += std::max(1, options.every)) kept.push_back(&good[k]);
+  if (options.max_samples > 0 && static_cast<int>(kept.size()) > options.max_samples) {
+    std::vector<const Row*> thin;
+    for (int k = 0; k < options.max_samples; ++k)
+      thin.push_back(kept[static_cast<std::size_t>(k) * kept.size() / options.max_samples]);
+    kept.swap(thin);
+  }
+  IdentificationData data;
+  for (const Row* r : kept) {
+    data.t.push_back(r->t);
+    data.q.push_back(r->q);
+    data.pixels.push_back(r->px);
+  }
+  rep.rows_used = data.size();
+  if (report) *report = rep;
+  return data;
+}
+
+}  // namespace uvs

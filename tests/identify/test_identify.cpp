@@ -1,0 +1,238 @@
+// Batch identification on synthetic logs with known cameras: noise-free exactness, robustness
+// to outliers, the reported standard deviations against the empirical spread, rank
+// deficiency by name.
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "identify/identify.hpp"
+
+namespace uvs {
+namespace {
+
+struct Rig {
+  RobotModel robot;
+  Features features;
+  Intrinsics K;
+  Matrix3d R;
+  Vector3d t;
+  VectorNd q_nominal;
+  Vector12d Theta() const { return ThetaFromMatrix(ProjectionMatrix(K, R, t)); }
+};
+
+// A camera 2.5 m from the tool at q_nominal, looking at it.
+void LookAt(Rig* s, const Vector3d& from_dir) {
+  RobotData<double> rd;
+  ComputeKinematics(s->robot, s->q_nominal, &rd);
+  const Vector3d target = rd.p_E;
+  const Vector3d c = target + 2.5 * from_dir.normalized();
+  const Vector3d z = (target - c).normalized();
+  const Vector3d x = Vector3d(0, 0, 1).cross(z).normalized();
+  const Vector3d y = z.cross(x);
+  s->R.row(0) = x;
+  s->R.row(1) = y;
+  s->R.row(2) = z;
+  s->t = -s->R * c;
+}
+
+Rig Akb() {
+  Rig s;
+  EXPECT_TRUE(MakeRobotPreset("puma560-akb-3dof", &s.robot));
+  s.features.points = {Vector3d(-0.0056, -0.0222, 0.0087), Vector3d(-0.0011, 0.0227, -0.0274),
+                       Vector3d(0.0083, -0.0056, 0.0585)};
+  s.K = {800, 900, 300, 400, 0};
+  s.q_nominal = Eigen::Vector3d(1.47, 0.04, 0.2);
+  LookAt(&s, Vector3d(1.0, 0.3, 0.2));
+  return s;
+}
+
+Rig Std() {
+  Rig s;
+  EXPECT_TRUE(MakeRobotPreset("puma560-std", &s.robot));
+  s.features.points = {Vector3d(0.03, 0, 0.05), Vector3d(-0.02, 0.03, 0.05), Vector3d(0, -0.03, 0.08),
+                       Vector3d(0.01, 0.01, 0.12)};
+  s.K = {1200, 1150, 640, 480, 0};
+  VectorNd q(6);
+  q << 0.2, 0.5, -0.4, 0.3, 0.6, -0.2;
+  s.q_nominal = q;
+  LookAt(&s, Vector3d(0.8, -0.6, 0.3));
+  return s;
+}
+
+struct Log {
+  IdentificationData data;
+  std::vector<int> corrupted;  // samples with a gross outlier
+};
+
+Log MakeLog(const Rig& s, int samples, std::uint64_t seed, double sigma = 0.0,
+            double outlier_fraction = 0.0, double spread = 0.4) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const Vector12d theta = s.Theta();
+  Log log;
+  while (log.data.size() < samples) {
+    VectorNd q = s.q_nominal;
+    for (int i = 0; i < q.size(); ++i) q(i) += spread * u(rng);
+    const Image im = ProjectFeatures(s.robot, s.features, theta, q);
+    if (im.z.minCoeff() < 0.5) continue;
+    Eigen::VectorXd px = im.xi;
+    for (int i = 0; i < px.size(); ++i) px(i) += sigma * g(rng);
+    if (outlier_fraction > 0.0 && std::abs(u(rng)) < outlier_fraction) {
+      const int point = static_cast<int>(std::abs(u(rng)) * s.features.p()) % s.features.p();
+      const double mag = 30.0 + 30.0 * std::abs(u(rng));
+      px(2 * point) += (u(rng) < 0 ? -1 : 1) * mag;
+      px(2 * point + 1) += (u(rng) < 0 ? -1 : 1) * mag;
+      log.corrupted.push_back(log.data.size());
+    }
+    log.data.t.push_back(0.01 * log.data.size());
+    log.data.q.push_back(q);
+    log.data.pixels.push_back(px);
+  }
+  return log;
+}
+
+IdentifyResult RunId(const Rig& s, const IdentificationData& d, IdentifyOptions o = {}) {
+  IdentifyResult r;
+  Identify(o, s.robot, s.features, d, s.Theta(), &r);
+  return r;
+}
+
+class NoiseFree : public ::testing::TestWithParam<int> {};
+
+TEST_P(NoiseFree, RecoversTheCameraExactly) {
+  const Rig s = GetParam() == 0 ? Akb() : Std();
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const Log log = MakeLog(s, 40, seed);
+    const IdentifyResult r = RunId(s, log.data);
+    const IdentifySummary& m = r.summary;
+    ASSERT_EQ(m.status, IdentifyStatus::kSuccess) << m.message;
+    EXPECT_EQ(m.rank, 11);
+    EXPECT_LT(m.angle_rad, 1e-8);
+    EXPECT_NEAR(m.camera.K.au, s.K.au, 1e-6 * s.K.au);
+    EXPECT_NEAR(m.camera.K.av, s.K.av, 1e-6 * s.K.av);
+    EXPECT_NEAR(m.camera.K.u0, s.K.u0, 1e-6 * s.K.u0);
+    EXPECT_NEAR(m.camera.K.v0, s.K.v0, 1e-6 * s.K.v0);
+    EXPECT_LE(std::abs(m.camera.K.skew), 1e-6 * s.K.au);
+    EXPECT_LT((m.camera.R - s.R).norm(), 1e-8);
+    EXPECT_LT((m.camera.t - s.t).norm(), 1e-8);
+    EXPECT_LT(m.rms_px, 1e-6);
+    EXPECT_EQ(m.inliers, m.observations);
+    // The normalization of spec §10: |m3bar| = 1, depths positive.
+    EXPECT_NEAR(m.theta.segment<3>(8).norm(), 1.0, 1e-14);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Presets, NoiseFree, ::testing::Values(0, 1),
+                         [](const auto& info) { return info.param == 0 ? "akb3" : "std6"; });
+
+// A calibration motion: a 15 cm target on the tool, joints swept over +-0.8 rad. (The
+// thesis's 6 cm feature triangle over +-0.4 rad leaves u0, v0 weakly observable:
+// sigma(au) ~ 11 px with 60 samples at 0.5 px noise.)
+Rig Calibration() {
+  Rig s = Akb();
+  s.features.points = {Vector3d(0.08, 0, 0), Vector3d(-0.04, 0.07, 0.02), Vector3d(-0.04, -0.07, 0.05),
+                       Vector3d(0, 0, 0.15)};
+  return s;
+}
+
+TEST(Identify, RobustToGrossOutliers) {
+  const Rig s = Calibration();
+  const Log log = MakeLog(s, 300, 11, 0.5, 0.05, 0.8);
+  ASSERT_GE(log.corrupted.size(), 5u);
+  const IdentifyResult r = RunId(s, log.data);
+  const IdentifySummary& m = r.summary;
+  ASSERT_EQ(m.status, IdentifyStatus::kSuccess) << m.message;
+  std::cout << "robust: au " << m.camera.K.au << " av " << m.camera.K.av << " u0 " << m.camera.K.u0
+            << " v0 " << m.camera.K.v0 << " skew " << m.camera.K.skew << "; relative error "
+            << m.relative_error << " vs linear " << m.linear_relative_error << "\n";
+  EXPECT_NEAR(m.camera.K.au, s.K.au, 0.01 * s.K.au);
+  EXPECT_NEAR(m.camera.K.av, s.K.av, 0.01 * s.K.av);
+  EXPECT_NEAR(m.camera.K.u0, s.K.u0, 0.01 * s.K.u0);
+  EXPECT_NEAR(m.camera.K.v0, s.K.v0, 0.01 * s.K.v0);
+  EXPECT_LE(std::abs(m.camera.K.skew), 1e-2 * s.K.au);
+  EXPECT_LT(3.0 * m.relative_error, m.linear_relative_error)
+      << "robust " << m.relative_error << " vs linear " << m.linear_relative_error;
+  // Every corrupted sample is flagged, and (almost) nothing else.
+  for (int j : log.corrupted)
+    EXPECT_TRUE(std::find(m.outlier_samples.begin(), m.outlier_samples.end(), j) != m.outlier_samples.end())
+        << "sample " << j;
+  EXPECT_LE(m.outlier_samples.size(), log.corrupted.size() + 2);
+  // Their robust weights are small; the inliers' are 1.
+  for (const ObservationResidual& o : r.residuals)
+    if (std::hypot(o.ru, o.rv) > 10.0) EXPECT_LT(o.weight, 0.1);
+}
+
+TEST(Identify, ReportedStandardDeviationMatchesTheSpreadOver200Runs) {
+  const Rig s = Akb();
+  std::vector<double> au;
+  double reported = 0.0;
+  for (int run = 0; run < 200; ++run) {
+    const Log log = MakeLog(s, 60, 1000 + run, 0.5);
+    const IdentifyResult r = RunId(s, log.data);
+    ASSERT_EQ(r.summary.status, IdentifyStatus::kSuccess);
+    au.push_back(r.summary.camera.K.au);
+    reported += r.summary.intrinsics_std(0) / 200.0;
+  }
+  double mean = 0.0;
+  for (double a : au) mean += a / au.size();
+  double var = 0.0;
+  for (double a : au) var += (a - mean) * (a - mean) / (au.size() - 1);
+  const double empirical = std::sqrt(var);
+  std::cout << "au: empirical std " << empirical << " px, reported " << reported << " px\n";
+  // 200 runs estimate a standard deviation to about 5 % (1/sqrt(2 * 199)).
+  EXPECT_NEAR(empirical / reported, 1.0, 0.2);
+}
+
+TEST(Identify, CoplanarPointsAreRankEightByName) {
+  // A 1-joint turntable: every point moves in its own horizontal plane; with all points at
+  // one height they are coplanar.
+  Rig s = Akb();
+  RobotModel table;
+  table.name = "turntable";
+  table.links.resize(1);
+  table.links[0].mass = 1.0;
+  table.links[0].inertia = Matrix3d::Identity() * 0.01;
+  table.Finalize();
+  s.robot = table;
+  s.features.points = {Vector3d(0.2, 0, 0), Vector3d(0.3, 0.1, 0), Vector3d(0.25, -0.1, 0)};
+  s.q_nominal = VectorNd::Zero(1);
+  LookAt(&s, Vector3d(1.0, 0.4, 1.2));  // oblique: a camera parallel to the plane is affine-degenerate
+  const Log log = MakeLog(s, 50, 4, 0.0, 0.0, 3.0);
+  const IdentifyResult r = RunId(s, log.data);
+  EXPECT_EQ(r.summary.status, IdentifyStatus::kNotIdentifiable);
+  EXPECT_TRUE(r.summary.coplanar);
+  EXPECT_EQ(r.summary.rank, 8);
+  EXPECT_NE(r.summary.message.find("the points lie in a plane: theta is not identifiable, rank 8 of 11"),
+            std::string::npos)
+      << r.summary.message;
+  IdentifyOptions o;
+  o.allow_rank_deficient = true;
+  const IdentifyResult forced = RunId(s, log.data, o);
+  EXPECT_NE(forced.summary.status, IdentifyStatus::kNotIdentifiable);
+  EXPECT_FALSE(forced.summary.warnings.empty());
+}
+
+TEST(Identify, FewerThanSixDistinctPoints) {
+  const Rig s = Akb();
+  Log log = MakeLog(s, 1, 5);
+  log.data.t.push_back(1.0);
+  log.data.q.push_back(log.data.q[0]);  // the same pose again: still 3 points
+  log.data.pixels.push_back(log.data.pixels[0]);
+  const IdentifyResult r = RunId(s, log.data);
+  EXPECT_EQ(r.summary.status, IdentifyStatus::kNotIdentifiable);
+  EXPECT_NE(r.summary.message.find("fewer than 6 distinct points"), std::string::npos);
+}
+
+TEST(Identify, OptionsAndSummaryDefaults) {
+  IdentifyOptions o;
+  std::string why;
+  EXPECT_TRUE(o.IsValid(&why));
+  o.loss_scale = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_EQ(IdentifySummary{}.status, IdentifyStatus::kNotRun);
+  EXPECT_EQ(IdentifySummary{}.message, "not run");
+}
+
+}  // namespace
+}  // namespace uvs

@@ -1,0 +1,102 @@
+// Logged data for `uvs identify`: every bad-log case names its line; --skip-bad-rows
+// counts and lists them; subsampling and the time window.
+#include <cstdio>
+#include <fstream>
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include "io/errors.hpp"
+#include "io/log_io.hpp"
+
+namespace uvs {
+namespace {
+
+std::string WriteTemp(const std::string& text) {
+  char name[] = "/tmp/uvs_log_XXXXXX";
+  const int fd = mkstemp(name);
+  EXPECT_GE(fd, 0);
+  close(fd);
+  std::ofstream(name) << text;
+  return name;
+}
+
+// n = 1 joint, p = 1 point (the reader does not care whether that identifies anything).
+const char* kHeader = "t,q1,u1,v1,extra\n";
+
+std::string Good(int rows) {
+  std::string s = kHeader;
+  for (int i = 0; i < rows; ++i)
+    s += std::to_string(0.1 * i) + "," + std::to_string(0.01 * i) + ",300,200,x\n";
+  return s;
+}
+
+struct BadLog {
+  const char* name;
+  std::string text;
+  int line;
+  const char* message;
+};
+
+TEST(Log, ReadsGoodRowsAndIgnoresOtherColumns) {
+  LogReadReport rep;
+  const IdentificationData d = ReadIdentificationLog(WriteTemp(Good(10)), 1, 1, {}, &rep);
+  EXPECT_EQ(d.size(), 10);
+  EXPECT_EQ(rep.rows_read, 10);
+  EXPECT_DOUBLE_EQ(d.q[3](0), 0.03);
+  EXPECT_DOUBLE_EQ(d.pixels[3](1), 200.0);
+}
+
+TEST(Log, BadLogsNameTheLine) {
+  const std::vector<BadLog> cases = {
+      {"missing column", "t,q1,u1\n0,0,1\n", 1, "column 'v1'"},
+      {"non-finite", Good(3) + "0.5,nan,300,200,x\n", 5, "finite number in column 'q1'"},
+      {"inf", Good(2) + "0.5,0.1,inf,200,x\n", 4, "column 'u1'"},
+      {"not a number", Good(2) + "0.5,abc,300,200,x\n", 4, "found \"abc\""},
+      {"empty field", Good(2) + "0.5,,300,200,x\n", 4, "column 'q1'"},
+      {"too few fields", Good(2) + "0.5,0.1,300\n", 4, "3 fields where the header has 5"},
+      {"too many fields", Good(2) + "0.5,0.1,300,200,x,y\n", 4, "6 fields"},
+      {"time backwards", Good(4) + "0.1,0,300,200,x\n", 6, "time going forward"},
+  };
+  for (const BadLog& c : cases) {
+    try {
+      ReadIdentificationLog(WriteTemp(c.text), 1, 1, {}, nullptr);
+      ADD_FAILURE() << c.name << ": accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.line(), c.line) << c.name << ": " << e.what();
+      EXPECT_NE(std::string(e.what()).find(c.message), std::string::npos) << c.name << ": " << e.what();
+    }
+  }
+  EXPECT_THROW(ReadIdentificationLog("/nonexistent.csv", 1, 1, {}, nullptr), InputError);
+}
+
+TEST(Log, SkipBadRowsCountsAndListsThem) {
+  const std::string text = Good(3) + "0.5,nan,300,200,x\n" + "0.6,0.1,300\n" + "0.7,0.2,301,201,x\n";
+  LogReadOptions o;
+  o.skip_bad_rows = true;
+  LogReadReport rep;
+  const IdentificationData d = ReadIdentificationLog(WriteTemp(text), 1, 1, o, &rep);
+  EXPECT_EQ(d.size(), 4);
+  ASSERT_EQ(rep.skipped.size(), 2u);
+  EXPECT_EQ(rep.skipped[0].rfind("line 5:", 0), 0u) << rep.skipped[0];
+  EXPECT_EQ(rep.skipped[1].rfind("line 6:", 0), 0u) << rep.skipped[1];
+}
+
+TEST(Log, SubsamplingAndWindow) {
+  LogReadOptions o;
+  o.every = 3;
+  EXPECT_EQ(ReadIdentificationLog(WriteTemp(Good(10)), 1, 1, o, nullptr).size(), 4);  // rows 0,3,6,9
+  o.every = 1;
+  o.max_samples = 5;
+  const IdentificationData d = ReadIdentificationLog(WriteTemp(Good(100)), 1, 1, o, nullptr);
+  EXPECT_EQ(d.size(), 5);
+  EXPECT_GT(d.t.back(), 7.0);  // spread over the whole log, not the first five
+  o.max_samples = 0;
+  o.t_min = 0.25;
+  o.t_max = 0.55;
+  EXPECT_EQ(ReadIdentificationLog(WriteTemp(Good(10)), 1, 1, o, nullptr).size(), 3);  // 0.3 0.4 0.5
+}
+
+}  // namespace
+}  // namespace uvs
