@@ -22,7 +22,7 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 # ---- core: the mathematics of shared/spec/adaptive-law.md, no files, no solvers
 add_library(uvs_core
-  core/robot.cpp core/camera.cpp core/features.cpp core/law.cpp core/inspect.cpp)
+  core/robot.cpp core/camera.cpp core/features.cpp core/law.cpp core/inspect.cpp core/rank.cpp)
 target_include_directories(uvs_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(uvs_core PUBLIC Eigen3::Eigen)
 

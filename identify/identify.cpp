@@ -12,6 +12,7 @@
 #include <ceres/ceres.h>
 
 #include "core/law.hpp"
+#include "core/rank.hpp"
 
 namespace uvs {
 namespace {
@@ -21,43 +22,6 @@ struct Observation {
   Vector2d xi;  // px
   int sample, point;
 };
-
-// Hartley normalization: points centred and scaled to mean norm sqrt(3), pixels to sqrt(2).
-// With xbar' = T3 xbar and xi' = T2 xi, M' = T2 M T3^-1 projects x' to xi'.
-struct Normalization {
-  Eigen::Matrix4d T3 = Eigen::Matrix4d::Identity();
-  Eigen::Matrix3d T2 = Eigen::Matrix3d::Identity();
-  double s2 = 1.0;  // pixel scale: a normalized pixel residual times 1/s2 is in px
-  Vector3d Point(const Vector3d& x) const { return (T3 * x.homogeneous()).head<3>(); }
-  Vector2d Pixel(const Vector2d& xi) const { return (T2 * xi.homogeneous()).head<2>(); }
-  Matrix34d Denormalize(const Matrix34d& Mn) const { return T2.inverse() * Mn * T3; }
-};
-
-Normalization Normalize(const std::vector<Observation>& obs) {
-  Vector3d c3 = Vector3d::Zero();
-  Vector2d c2 = Vector2d::Zero();
-  for (const Observation& o : obs) {
-    c3 += o.x;
-    c2 += o.xi;
-  }
-  c3 /= obs.size();
-  c2 /= obs.size();
-  double d3 = 0.0, d2 = 0.0;
-  for (const Observation& o : obs) {
-    d3 += (o.x - c3).norm();
-    d2 += (o.xi - c2).norm();
-  }
-  d3 /= obs.size();
-  d2 /= obs.size();
-  Normalization n;
-  const double s3 = d3 > 0 ? std::sqrt(3.0) / d3 : 1.0;
-  n.s2 = d2 > 0 ? std::sqrt(2.0) / d2 : 1.0;
-  n.T3.topLeftCorner<3, 3>() *= s3;
-  n.T3.topRightCorner<3, 1>() = -s3 * c3;
-  n.T2.topLeftCorner<2, 2>() *= n.s2;
-  n.T2.topRightCorner<2, 1>() = -n.s2 * c2;
-  return n;
-}
 
 // The reprojection residual of one observation in px, in normalized coordinates:
 // r = (pi(M' xbar') - xi'_measured) / s2, with its exact Jacobian d r / d theta'.
@@ -212,51 +176,24 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   }
 
   // Coplanarity, tested directly on the centred points.
-  {
-    Vector3d c = Vector3d::Zero();
-    for (const Vector3d& x : pts) c += x;
-    c /= pts.size();
-    Matrix3d S = Matrix3d::Zero();
-    for (const Vector3d& x : pts) S.noalias() += (x - c) * (x - c).transpose();
-    const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Matrix3d>(S).eigenvalues();
-    sum.planarity = std::sqrt(std::max(0.0, ev(0)) / ev(2));
-    sum.coplanar = sum.planarity < options.coplanar_tol;
-  }
+  sum.planarity = Planarity(pts);
+  sum.coplanar = sum.planarity < options.coplanar_tol;
 
-  // Linear stage on the normalized stack: a streaming QR keeps only R (12 x 12), so the
-  // 2N x 12 stack is never held whole.
-  const Normalization nz = Normalize(obs);
-  constexpr int kChunk = 2048;
-  // Singular values of the normalized stack of (point, pixel) pairs by a streaming QR that
-  // keeps only R (12 x 12), so the 2N x 12 stack is never held whole.
+  // Linear stage on the normalized stack (streaming QR: the 2N x 12 stack is never held).
+  std::vector<Vector2d> pixels;
+  pixels.reserve(obs.size());
+  for (const Observation& o : obs) pixels.push_back(o.xi);
+  const HartleyNormalization nz = MakeHartleyNormalization(pts, pixels);
   auto stack_svd = [&](auto&& pixel_of, Eigen::Matrix<double, 12, 12>* V, std::size_t stride) {
-    Eigen::Matrix<double, Eigen::Dynamic, 12> buf(12 + 2 * kChunk, 12);
-    int rows = 0;
-    auto flush = [&]() {
-      if (rows <= 12) return;
-      Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 12>> qr(buf.topRows(rows));
-      const Eigen::Matrix<double, 12, 12> R = qr.matrixQR().topRows<12>().triangularView<Eigen::Upper>();
-      buf.topRows<12>() = R;
-      rows = 12;
-    };
-    for (std::size_t k = 0; k < obs.size(); k += stride) {
-      const Observation& o = obs[k];
-      if (rows + 2 > buf.rows()) flush();
-      buf.middleRows<2>(rows) = ProjectionRegressor<double>(nz.Point(o.x), nz.Pixel(pixel_of(o)));
-      rows += 2;
-    }
-    // rows >= 12 here: at least 6 distinct points give at least 12 rows.
-    const Eigen::Matrix<double, Eigen::Dynamic, 12> Rf = buf.topRows(rows);
-    Eigen::JacobiSVD<Eigen::Matrix<double, Eigen::Dynamic, 12>> svd(Rf, V ? Eigen::ComputeFullV : 0);
-    if (V) *V = svd.matrixV();
-    return Eigen::Matrix<double, 12, 1>(svd.singularValues());
+    StackAccumulator acc;
+    for (std::size_t k = 0; k < obs.size(); k += stride) acc.Add(nz.Point(obs[k].x), nz.Pixel(pixel_of(obs[k])));
+    return acc.SingularValues(V);
   };
   Eigen::Matrix<double, 12, 12> V;
   sum.singular_values = stack_svd([](const Observation& o) { return o.xi; }, &V, 1);
   const Eigen::Matrix<double, 12, 1>& sv = sum.singular_values;
   sum.observability = sv(10) / sv(0);
-  const double noise_floor = std::max(options.rank_noise_factor * sv(11), options.rank_rel_tol * sv(0));
-  for (int k = 0; k < 11; ++k) sum.rank_measured += sv(k) > noise_floor;
+  sum.rank_measured = NoiseRank(sv, options.rank_noise_factor, options.rank_rel_tol);
   Vector12d theta_n = V.col(11);
   const Vector12d theta_lin = NormalizeTheta(ToTheta(nz.Denormalize(MatrixFromTheta(theta_n))), pts);
   sum.theta_linear = theta_lin;
@@ -390,7 +327,8 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   if (options.compute_covariance && sum.camera.valid) {
     std::vector<Eigen::Matrix<double, 12, 12>> factors;
     {
-      Eigen::Matrix<double, Eigen::Dynamic, 12> buf(12 + 2 * kChunk, 12);
+      constexpr int kChunk = 2048;  // observations per factor
+      Eigen::Matrix<double, Eigen::Dynamic, 12> buf(2 * kChunk, 12);
       int rows = 0;
       auto flush = [&]() {
         if (rows == 0) return;
