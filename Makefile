@@ -22,9 +22,9 @@ test: build
 demo: build
 	@mkdir -p $(DEMO)
 	$(BUILD)/uvs model --preset thesis-sim2 -o $(DEMO)/model.json
-	$(BUILD)/uvs simulate --preset thesis-sim2 -o $(DEMO)/thesis-sim2
+	$(BUILD)/uvs simulate --preset thesis-sim2 --verify -o $(DEMO)/thesis-sim2
 	@echo "demo: thesis-sim2 simulated (80 s, CVODES); results in $(DEMO)/thesis-sim2:"
-	@echo "      trajectory.csv, summary.json, scenario.toml; the model at q0 in $(DEMO)/model.json"
+	@echo "      trajectory.csv, summary.json (with the verify checks), scenario.toml; the model at q0 in $(DEMO)/model.json"
 
 bench: build
 	@for b in $(BUILD)/bench/bench_*; do [ -x "$$b" ] && "$$b"; done

@@ -20,6 +20,7 @@
 #include "io/identify_output.hpp"
 #include "io/log_io.hpp"
 #include "io/sim_output.hpp"
+#include "io/verify_output.hpp"
 #include "sim/simulate.hpp"
 
 namespace {
@@ -92,14 +93,22 @@ int RunModel(const ScenarioSource& src, const std::string& q_text, const std::st
   return kDone;
 }
 
-int RunSimulate(const ScenarioSource& src, const std::string& out, const std::string& jacobian) {
+int RunSimulate(const ScenarioSource& src, const std::string& out, const std::string& jacobian,
+                bool verify) {
   const uvs::Scenario s = src.Load();
   PrintWarnings(s);
   uvs::SimulationOptions options;
   options.jacobian = jacobian == "fd" ? uvs::JacobianMode::kFiniteDifference : uvs::JacobianMode::kAutoDiff;
   uvs::SimulationResult result;
   uvs::Simulate(options, s, &result);
-  uvs::WriteSimulationOutput(out, s, result);
+  nlohmann::json extra = nlohmann::json::object();
+  if (verify) {
+    uvs::VerifyReport report;
+    uvs::Verify(uvs::VerifyOptions{}, s, result, &report);
+    extra["verify"] = uvs::VerifyJson(s, result, report);
+    std::cerr << uvs::VerifyTable(report);
+  }
+  uvs::WriteSimulationOutput(out, s, result, extra);
   std::cout << s.name << ": " << result.summary.BriefReport() << " -> " << out << "\n";
   const uvs::SimulationStatus st = result.summary.status;
   if (st == uvs::SimulationStatus::kStopped || st == uvs::SimulationStatus::kFailed) {
@@ -149,6 +158,33 @@ int RunIdentify(IdentifyArgs a) {
   }
 }
 
+struct VerifyArgs {
+  ScenarioSource src;
+  std::string trajectory, out;
+  uvs::VerifyOptions options;
+};
+
+int RunVerify(const VerifyArgs& a) {
+  uvs::Scenario s;
+  uvs::SimulationResult sim;
+  if (!a.trajectory.empty()) {
+    if (!a.src.file.empty() || !a.src.preset.empty())
+      throw uvs::InputError("uvs verify", 0, "", "a scenario, --preset or --trajectory (one of them)", "more than one");
+    uvs::StoredSimulation st = uvs::ReadSimulationOutput(a.trajectory);
+    s = st.scenario;
+    sim = st.result;
+  } else {
+    s = a.src.Load();
+    PrintWarnings(s);
+    uvs::Simulate(uvs::SimulationOptions{}, s, &sim);
+  }
+  uvs::VerifyReport report;
+  uvs::Verify(a.options, s, sim, &report);
+  if (!a.out.empty()) uvs::WriteVerifyOutput(a.out, s, sim, report);
+  std::cout << uvs::VerifyTable(report);
+  return report.passed ? kDone : kCheckFailed;
+}
+
 int RunPresets() {
   for (const uvs::PresetInfo& p : uvs::ScenarioPresets())
     std::cout << p.name << "\t" << p.description << "\n";
@@ -180,6 +216,8 @@ int main(int argc, char** argv) {
       "simulate", "integrate the closed loop (CVODES) and write trajectory.csv, history.csv, summary.json, scenario.toml");
   sim_src.AddTo(simulate);
   simulate->add_option("-o,--output", sim_out, "output folder (replaced atomically)")->required();
+  bool sim_verify = false;
+  simulate->add_flag("--verify", sim_verify, "also run uvs verify and put its results in summary.json");
   simulate->add_option("--jacobian", sim_jacobian, "exact (autodiff) or CVODE difference quotients (fd)")
       ->check(CLI::IsMember({"autodiff", "fd"}));
 
@@ -205,6 +243,19 @@ int main(int argc, char** argv) {
   identify->add_option("--compare", id.compare, "a simulation output folder: its theta-hat(T) beside the offline one");
   identify->add_option("--threads", id.options.num_threads, "Ceres threads (default: all cores)")->check(CLI::PositiveNumber);
 
+  VerifyArgs va;
+  CLI::App* verify = app.add_subcommand(
+      "verify", "check the Lyapunov identity, the rank conditions, diagnose convergence and certify a region");
+  va.src.AddTo(verify);
+  verify->add_option("--trajectory", va.trajectory, "a simulation output folder to check instead of running one");
+  verify->add_option("-o,--output", va.out, "write verify.json and timeseries.csv here");
+  verify->add_flag("--strict", va.options.strict, "sampled/noisy/delayed runs: the identity and V's rise are checks");
+  verify->add_option("--margin", va.options.margin_px, "certificate: image border margin (px)");
+  verify->add_option("--min-depth", va.options.min_depth, "certificate: minimum depth (m)");
+  verify->add_option("--starts", va.options.starts, "certificate: multi-start count");
+  verify->add_option("--seed", va.options.seed, "certificate: seed of the start grid");
+  verify->add_flag("!--no-certificate", va.options.certificate, "skip the certified region");
+
   CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios");
 
   try {
@@ -216,7 +267,8 @@ int main(int argc, char** argv) {
 
   try {
     if (model->parsed()) return RunModel(model_src, q_text, dq_text, model_out);
-    if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian);
+    if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian, sim_verify);
+    if (verify->parsed()) return RunVerify(va);
     if (identify->parsed()) return RunIdentify(id);
     if (presets->parsed()) return RunPresets();
   } catch (const uvs::InputError& e) {

@@ -15,11 +15,17 @@ gtest_discover_tests(test_io DISCOVERY_TIMEOUT 60)
 
 add_executable(test_sim sim/test_simulate.cpp)
 target_link_libraries(test_sim PRIVATE uvs_sim uvs_verify uvs_io GTest::gtest_main)
+target_include_directories(test_sim PRIVATE ${CMAKE_SOURCE_DIR})
 gtest_discover_tests(test_sim DISCOVERY_TIMEOUT 60)
 
 add_executable(test_identify identify/test_identify.cpp)
 target_link_libraries(test_identify PRIVATE uvs_identify GTest::gtest_main)
 gtest_discover_tests(test_identify DISCOVERY_TIMEOUT 60)
+
+add_executable(test_verify verify/test_verify.cpp)
+target_link_libraries(test_verify PRIVATE uvs_verify uvs_io GTest::gtest_main)
+target_include_directories(test_verify PRIVATE ${CMAKE_SOURCE_DIR})
+gtest_discover_tests(test_verify DISCOVERY_TIMEOUT 60)
 
 add_executable(test_cli cli/test_cli.cpp)
 target_compile_definitions(test_cli PRIVATE UVS_EXE="$<TARGET_FILE:uvs>"

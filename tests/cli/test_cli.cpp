@@ -273,3 +273,35 @@ TEST(CliIdentify, BadLogExitsTwoWithTheLine) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CliVerify, PassesOnThePresetAndWritesItsFiles) {
+  const std::string dir = TempDir() + "/ver";
+  const CommandResult r = Uvs("verify --preset thesis-sim2 --set sim.duration=10 -o " + dir);
+  EXPECT_EQ(r.code, 0) << r.out << r.err;
+  for (const char* name : {"lyapunov_identity", "lyapunov_rise", "rank_Y", "psi_rank", "L_hat_rank",
+                           "H_positive_definite", "Hdot_minus_2C_skew", "diagnosis:", "certificate:"})
+    EXPECT_NE(r.out.find(name), std::string::npos) << name << "\n" << r.out;
+  const std::string json = Slurp(dir + "/verify.json");
+  for (const char* key : {"\"checks\"", "\"name\"", "\"verdict\"", "\"value\"", "\"tolerance\"", "\"t_worst\"",
+                          "\"note\"", "\"diagnosis\"", "\"state\"", "\"certificate\"", "\"c_star\"", "\"lambda\"",
+                          "\"V0\"", "\"certified\"", "\"boundary_q\"", "\"K1_max\"", "\"angle_max_deg\""})
+    EXPECT_NE(json.find(key), std::string::npos) << key;
+  const std::string ts = Slurp(dir + "/timeseries.csv");
+  EXPECT_EQ(ts.rfind("t,V,Vdot_expected,identity_deviation,error_px,theta_angle,rank_Y", 0), 0u) << ts.substr(0, 200);
+}
+
+TEST(CliVerify, FailingCheckExitsOneAndTrajectoryIsReadBack) {
+  const std::string dir = TempDir();
+  EXPECT_EQ(Uvs("verify --preset thesis-sim2 --set 'estimate={theta = [1, 2, 3, 0, 2, 4, 6, 0, 3, 6, 9, 1]}' "
+                "--set gains.K1=1e6 --set sim.duration=0.5").code, 1);
+  ASSERT_EQ(Uvs("simulate --preset thesis-sim2 --set sim.duration=5 --verify -o " + dir + "/sim").code, 0);
+  EXPECT_NE(Slurp(dir + "/sim/summary.json").find("\"verify\""), std::string::npos);
+  const CommandResult r = Uvs("verify --trajectory " + dir + "/sim");
+  EXPECT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_EQ(Uvs("verify --trajectory " + dir + "/nothing").code, 2);
+  EXPECT_EQ(Uvs("verify --trajectory " + dir + "/sim --preset thesis-sim2").code, 2);
+}
+
+}  // namespace

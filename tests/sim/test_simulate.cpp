@@ -13,6 +13,7 @@
 #include "io/scenario_io.hpp"
 #include "sim/simulate.hpp"
 #include "verify/lyapunov.hpp"
+#include "tests/common/random_scenarios.hpp"
 
 // Counts every heap allocation of the process, for the no-allocation test.
 static std::atomic<long> g_allocations{0};
@@ -89,44 +90,6 @@ TEST(Simulate, LyapunovIdentityOnPresetsInContinuousMode) {
       "thesis-experiment", {"sim.mode=continuous", "sim.velocity=exact", "noise.quantize=false",
                             "sim.duration=10"});
   ExpectIdentityHolds(e, RunSim(e), "thesis-experiment continuous");
-}
-
-std::string Vec(const VectorNd& v) {
-  std::string s = "[";
-  for (int i = 0; i < v.size(); ++i) s += (i ? "," : "") + std::to_string(v(i));
-  return s + "]";
-}
-
-// Random scenarios around thesis-sim2: poses, initial estimates and gains (fixed seeds).
-Scenario RandomScenario(int seed, const std::vector<std::string>& extra = {}) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const Scenario base = LoadScenarioPreset("thesis-sim2");
-  VectorNd q0 = base.task.q0, qd = base.task.q0;
-  for (int i = 0; i < 3; ++i) {
-    q0(i) += 0.2 * u(rng);
-    qd(i) += 0.4 * u(rng);
-  }
-  const double phi = 0.3 * u(rng);
-  std::vector<std::string> o = {
-      "task.q0=" + Vec(q0),
-      "task.desired_q=" + Vec(qd),
-      "task.dq0=[" + std::to_string(0.2 * u(rng)) + ",0,0]",
-      "estimate.au=" + std::to_string(800 * (1 + 0.3 * u(rng))),
-      "estimate.av=" + std::to_string(900 * (1 + 0.3 * u(rng))),
-      "estimate.u0=" + std::to_string(300 + 100 * u(rng)),
-      "estimate.v0=" + std::to_string(400 + 100 * u(rng)),
-      "estimate.R=[[0,1,0],[" + std::to_string(-std::sin(phi)) + ",0," + std::to_string(std::cos(phi)) +
-          "],[" + std::to_string(std::cos(phi)) + ",0," + std::to_string(std::sin(phi)) + "]]",
-      "estimate.orthonormalize=true",
-      "gains.Kp=" + std::to_string(4e-5 * std::pow(10.0, 0.5 * u(rng))),
-      "gains.Kv=" + std::to_string(std::pow(10.0, 0.5 * u(rng))),
-      "gains.K1=" + std::to_string(0.4 * std::pow(10.0, 0.5 * u(rng))),
-      "gains.K2=" + std::to_string(4e-4 * std::pow(10.0, 0.5 * u(rng))),
-      "sim.duration=5",
-  };
-  o.insert(o.end(), extra.begin(), extra.end());
-  return LoadScenarioPreset("thesis-sim2", o);
 }
 
 TEST(Simulate, LyapunovIdentityOnTwentyRandomScenarios) {

@@ -1,0 +1,124 @@
+#include "io/verify_output.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "io/csv_io.hpp"
+#include "io/errors.hpp"
+#include "io/output_dir.hpp"
+#include "io/scenario_io.hpp"
+
+namespace uvs {
+namespace {
+
+nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+template <class Derived> nlohmann::json Arr(const Eigen::MatrixBase<Derived>& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int i = 0; i < v.size(); ++i) a.push_back(Num(v(i)));
+  return a;
+}
+
+nlohmann::json Opt(const std::optional<double>& v) { return v ? Num(*v) : nlohmann::json(); }
+
+}  // namespace
+
+nlohmann::json VerifyJson(const Scenario& s, const SimulationResult& sim, const VerifyReport& r) {
+  nlohmann::json j;
+  j["scenario"] = s.name;
+  j["passed"] = r.passed;
+  j["simulation"] = {{"status", ToString(sim.summary.status)}, {"reason", sim.summary.reason}};
+  nlohmann::json checks = nlohmann::json::array();
+  for (const Check& c : r.checks)
+    checks.push_back({{"name", c.name}, {"verdict", ToString(c.verdict)}, {"value", Num(c.value)},
+                      {"tolerance", Num(c.tolerance)}, {"t_worst", Num(c.t_worst)}, {"note", c.note}});
+  j["checks"] = checks;
+  const Diagnosis& d = r.diagnosis;
+  j["diagnosis"] = {{"state", d.state},
+                    {"note", d.note},
+                    {"final_error_px", Num(d.final_error_px)},
+                    {"band_px", Num(d.band_px)},
+                    {"tail_decay_rate", Num(d.tail_decay_rate)},
+                    {"remaining_time_s", Opt(d.remaining_time_s)},
+                    {"tail_max_qdot", Num(d.tail_max_qdot)},
+                    {"L_dxi_relative", Num(d.L_dxi_relative)},
+                    {"theta_angle_deg_start", Num(d.theta_angle_deg_start)},
+                    {"theta_angle_deg_end", Num(d.theta_angle_deg_end)},
+                    {"theta_trend", d.theta_trend}};
+  const Certificate& c = r.certificate;
+  j["certificate"] = {{"computed", c.computed},
+                      {"reason", c.reason},
+                      {"note", c.note},
+                      {"c_star", c.computed ? Num(c.c_star) : nlohmann::json()},
+                      {"lambda", c.computed ? Num(c.lambda) : nlohmann::json()},
+                      {"V0", c.computed ? Num(c.V0) : nlohmann::json()},
+                      {"c_lambda", c.computed ? Num(c.c_lambda) : nlohmann::json()},
+                      {"certified", c.certified},
+                      {"boundary_q", c.computed ? Arr(c.boundary_q) : nlohmann::json()},
+                      {"boundary_constraint", c.boundary_constraint},
+                      {"boundary_residual", Num(c.boundary_residual)},
+                      {"K1_max", Opt(c.K1_max)},
+                      {"angle_max_deg", Opt(c.angle_max_deg)},
+                      {"starts", c.starts},
+                      {"converged_starts", c.converged_starts}};
+  return j;
+}
+
+std::string VerifyTable(const VerifyReport& r) {
+  std::ostringstream os;
+  char line[256];
+  std::snprintf(line, sizeof line, "%-24s %-15s %13s %13s %10s\n", "check", "verdict", "value", "tolerance", "t_worst");
+  os << line;
+  for (const Check& c : r.checks) {
+    std::snprintf(line, sizeof line, "%-24s %-15s %13.5g %13.5g %10.4g\n", c.name.c_str(), ToString(c.verdict),
+                  c.value, c.tolerance, c.t_worst);
+    os << line;
+  }
+  os << "diagnosis: " << r.diagnosis.state << " (" << r.diagnosis.note << ")\n";
+  const Certificate& c = r.certificate;
+  if (c.computed) {
+    std::snprintf(line, sizeof line, "certificate: %s (c* = %.6g, lambda = %.6g, V_lambda(x0) = %.6g vs %.6g)\n",
+                  c.certified ? "certified" : "not certified", c.c_star, c.lambda, c.V0, c.c_lambda);
+    os << line;
+  } else {
+    os << "certificate: not computed (" << c.reason << ")\n";
+  }
+  os << r.BriefReport() << "\n";
+  return os.str();
+}
+
+void WriteVerifyOutput(const std::string& dir, const Scenario& s, const SimulationResult& sim,
+                       const VerifyReport& r) {
+  OutputDir out(dir);
+  out.Write("verify.json", VerifyJson(s, sim, r).dump(2) + "\n");
+  out.Write("timeseries.csv", FormatCsv(r.timeseries.columns, r.timeseries.rows));
+  out.Commit();
+}
+
+StoredSimulation ReadSimulationOutput(const std::string& dir) {
+  StoredSimulation st;
+  st.scenario = LoadScenarioFile(dir + "/scenario.toml");
+  const CsvTable t = ReadCsvFile(dir + "/trajectory.csv");
+  st.result.trajectory.columns = t.columns;
+  st.result.trajectory.rows = t.rows;
+  st.result.theta_true = st.scenario.camera.Theta();
+  const std::string hist = dir + "/history.csv";
+  if (std::ifstream(hist).good()) {
+    const CsvTable h = ReadCsvFile(hist);
+    const int n = st.scenario.robot.n(), p = st.scenario.features.p();
+    for (const std::vector<double>& row : h.rows) {
+      if (static_cast<int>(row.size()) < 2 + n + 2 * p) throw InputError(hist, 0, "", "t, q.., u1,v1.., removed_at", "a short row");
+      HistorySample smp;
+      smp.t = row[0];
+      smp.q = Eigen::Map<const Eigen::VectorXd>(row.data() + 1, n);
+      smp.pixels = Eigen::Map<const Eigen::VectorXd>(row.data() + 1 + n, 2 * p);
+      smp.removed_at = row[1 + n + 2 * p];
+      st.result.history.push_back(smp);
+    }
+  }
+  return st;
+}
+
+}  // namespace uvs
