@@ -44,6 +44,12 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 add_library(uvs_verify verify/lyapunov.cpp verify/verify.cpp verify/certificate.cpp)
 target_link_libraries(uvs_verify PUBLIC uvs_sim PRIVATE PkgConfig::IPOPT Ceres::ceres)
 
+# ---- tune: gains by NLopt over many simulations
+find_package(NLopt REQUIRED)
+find_package(Threads REQUIRED)
+add_library(uvs_tune tune/tune.cpp)
+target_link_libraries(uvs_tune PUBLIC uvs_sim PRIVATE uvs_verify NLopt::nlopt Threads::Threads)
+
 # ---- io: TOML, CSV, JSON; the scenario presets compiled in
 file(GLOB UVS_PRESETS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/*.toml)
 set(UVS_PRESETS_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/presets_data.cpp)
@@ -55,12 +61,12 @@ add_custom_command(
   COMMENT "Embedding scenario presets" VERBATIM)
 add_library(uvs_io io/scenario_io.cpp io/atomic_file.cpp io/json_io.cpp io/csv_io.cpp io/output_dir.cpp
   io/sim_output.cpp io/log_io.cpp io/identify_output.cpp
-  io/verify_output.cpp ${UVS_PRESETS_CPP})
-target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)
+  io/verify_output.cpp io/tune_io.cpp ${UVS_PRESETS_CPP})
+target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)
 
 # ---- cli: the uvs executable
 add_executable(uvs cli/main.cpp)
-target_link_libraries(uvs PRIVATE uvs_io uvs_sim uvs_identify uvs_verify uvs_core CLI11::CLI11 Ceres::ceres)
+target_link_libraries(uvs PRIVATE uvs_io uvs_sim uvs_identify uvs_verify uvs_tune uvs_core CLI11::CLI11 Ceres::ceres)
 
 if(UVS_BUILD_TESTS)
   enable_testing()

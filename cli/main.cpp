@@ -4,6 +4,9 @@
 #include <cstdlib>
 #include <iostream>
 #include <optional>
+#include <cstdio>
+#include <filesystem>
+#include <unistd.h>
 #include <thread>
 #include <algorithm>
 #include <sstream>
@@ -20,6 +23,8 @@
 #include "io/identify_output.hpp"
 #include "io/log_io.hpp"
 #include "io/sim_output.hpp"
+#include "io/tune_io.hpp"
+#include "tune/tune.hpp"
 #include "io/verify_output.hpp"
 #include "sim/simulate.hpp"
 
@@ -185,6 +190,147 @@ int RunVerify(const VerifyArgs& a) {
   return report.passed ? kDone : kCheckFailed;
 }
 
+struct TuneArgs {
+  std::vector<std::string> files, presets, overrides, fix;
+  std::string out, resume, aggregate, algorithm, torque, velocity;
+  std::optional<int> samples, max_evals, threads;
+  std::optional<unsigned> seed;
+  std::optional<double> perturb_intrinsics, perturb_rotation, horizon, max_time, image_margin, min_depth, decades;
+  bool lyapunov = false, per_joint_kv = false;
+};
+
+std::vector<double> ParseList(const std::string& flag, const std::string& text) {
+  std::vector<double> v;
+  std::string t = text;
+  for (char& c : t)
+    if (c == '[' || c == ']') c = ' ';
+  std::stringstream ss(t);
+  for (std::string item; std::getline(ss, item, ',');) {
+    char* end = nullptr;
+    const double x = std::strtod(item.c_str(), &end);
+    while (end && *end == ' ') ++end;
+    if (item.find_first_not_of(' ') == std::string::npos || *end != '\0' || !std::isfinite(x))
+      throw uvs::InputError(flag, 0, "", "comma-separated numbers", '"' + text + '"');
+    v.push_back(x);
+  }
+  return v;
+}
+
+// Options from the first scenario's [tune] table, then from the flags (which win).
+uvs::TuneOptions TuneOptionsFrom(const TuneArgs& a, const uvs::Scenario& s) {
+  uvs::TuneOptions o;
+  const auto& t = s.tune;
+  auto num = [&](const char* key, auto* dst) {
+    if (t.count(key)) *dst = static_cast<std::decay_t<decltype(*dst)>>(ParseList(std::string("[tune] ") + key, t.at(key)).at(0));
+  };
+  auto unquote = [](std::string v) {
+    if (v.size() >= 2 && v.front() == '"') v = v.substr(1, v.size() - 2);
+    return v;
+  };
+  if (t.count("torque_limit")) o.torque_limit = ParseList("[tune] torque_limit", t.at("torque_limit"));
+  if (t.count("velocity_limit")) o.velocity_limit = ParseList("[tune] velocity_limit", t.at("velocity_limit"));
+  num("horizon", &o.horizon);
+  num("max_evals", &o.max_evals);
+  num("max_time", &o.max_time);
+  num("seed", &o.seed);
+  num("samples", &o.samples);
+  num("perturb_intrinsics", &o.perturb_intrinsics_pct);
+  num("perturb_rotation", &o.perturb_rotation_deg);
+  num("decades", &o.decades);
+  if (t.count("image_margin")) o.image_margin_px = ParseList("[tune] image_margin", t.at("image_margin")).at(0);
+  if (t.count("min_depth")) o.min_depth = ParseList("[tune] min_depth", t.at("min_depth")).at(0);
+  if (t.count("lyapunov")) o.lyapunov = t.at("lyapunov") == "true";
+  if (t.count("per_joint_kv")) o.per_joint_kv = t.at("per_joint_kv") == "true";
+  if (t.count("aggregate")) o.aggregate = unquote(t.at("aggregate")) == "max" ? uvs::TuneOptions::Aggregate::kMax
+                                                                                : uvs::TuneOptions::Aggregate::kMean;
+  std::vector<std::string> fix = a.fix;
+  if (t.count("fix")) fix.insert(fix.begin(), unquote(t.at("fix")));
+  std::string algorithm = a.algorithm.empty() && t.count("algorithm") ? unquote(t.at("algorithm")) : a.algorithm;
+  // flags
+  if (!a.torque.empty()) o.torque_limit = ParseList("--torque-limit", a.torque);
+  if (!a.velocity.empty()) o.velocity_limit = ParseList("--velocity-limit", a.velocity);
+  if (a.horizon) o.horizon = *a.horizon;
+  if (a.max_evals) o.max_evals = *a.max_evals;
+  if (a.max_time) o.max_time = *a.max_time;
+  if (a.seed) o.seed = *a.seed;
+  if (a.samples) o.samples = *a.samples;
+  if (a.threads) o.threads = *a.threads;
+  if (a.perturb_intrinsics) o.perturb_intrinsics_pct = *a.perturb_intrinsics;
+  if (a.perturb_rotation) o.perturb_rotation_deg = *a.perturb_rotation;
+  if (a.image_margin) o.image_margin_px = *a.image_margin;
+  if (a.min_depth) o.min_depth = *a.min_depth;
+  if (a.decades) o.decades = *a.decades;
+  if (a.lyapunov) o.lyapunov = true;
+  if (a.per_joint_kv) o.per_joint_kv = true;
+  if (a.aggregate == "max") o.aggregate = uvs::TuneOptions::Aggregate::kMax;
+  if (a.aggregate == "mean") o.aggregate = uvs::TuneOptions::Aggregate::kMean;
+  for (const std::string& f : fix) {
+    const auto eq = f.find('=');
+    if (eq == std::string::npos) throw uvs::InputError("--fix", 0, "", "GAIN=VALUE (e.g. K2=0)", '"' + f + '"');
+    o.fixed[f.substr(0, eq)] = ParseList("--fix", f.substr(eq + 1)).at(0);
+  }
+  if (!algorithm.empty()) {
+    const auto comma = algorithm.find(',');
+    o.global_algorithm = algorithm.substr(0, comma);
+    if (comma != std::string::npos) o.local_algorithm = algorithm.substr(comma + 1);
+  }
+  const int n = s.robot.n();
+  for (const auto* lim : {&o.torque_limit, &o.velocity_limit})
+    if (!lim->empty() && lim->size() != 1 && static_cast<int>(lim->size()) != n)
+      throw uvs::InputError("uvs tune", 0, "", "one limit or one per joint (" + std::to_string(n) + ")",
+                            std::to_string(lim->size()) + " values");
+  std::string why;
+  if (!o.IsValid(&why)) throw uvs::InputError("uvs tune", 0, "", "valid options", why);
+  return o;
+}
+
+int RunTune(const TuneArgs& a) {
+  std::vector<uvs::Scenario> scenarios;
+  for (const std::string& f : a.files) scenarios.push_back(uvs::LoadScenarioFile(f, a.overrides));
+  for (const std::string& p : a.presets) scenarios.push_back(uvs::LoadScenarioPreset(p, a.overrides));
+  if (scenarios.empty()) throw uvs::InputError("uvs tune", 0, "", "at least one scenario or --preset", "none");
+  for (const uvs::Scenario& s : scenarios) PrintWarnings(s);
+  for (const uvs::Scenario& s : scenarios)
+    if (s.robot.n() != scenarios[0].robot.n())
+      throw uvs::InputError(s.name, 0, "", "the same robot in every scenario", "another joint count");
+  uvs::TuneOptions o = TuneOptionsFrom(a, scenarios[0]);
+  const std::string dir = a.resume.empty() ? a.out : a.resume;
+  if (dir.empty()) throw uvs::InputError("uvs tune", 0, "", "-o DIR or --resume DIR", "neither");
+  std::filesystem::create_directories(dir);
+  const std::string log_path = dir + "/evaluations.csv";
+  // The variables' count fixes the columns; runs = scenarios x samples.
+  const int runs = static_cast<int>(scenarios.size()) * std::max(1, o.samples);
+  int nvar = (o.fixed.count("Kp") ? 0 : 1) + (o.fixed.count("Kv") ? 0 : (o.per_joint_kv ? scenarios[0].robot.n() : 1)) +
+             (o.fixed.count("K1") ? 0 : 1) + (o.fixed.count("K2") ? 0 : 1);
+  if (!a.resume.empty()) o.replay = uvs::ReadEvaluations(log_path, nvar);
+  else std::remove(log_path.c_str());
+  std::vector<std::string> vars;
+  for (int i = 0; i < nvar; ++i) vars.push_back("x" + std::to_string(i + 1));
+  uvs::EvaluationLog log(log_path, vars, runs);
+  const bool tty = isatty(2);
+  int lines = 0;
+  o.progress = [&](const std::string& line) {
+    if (tty) {
+      std::cerr << "\r" << line << "\033[K" << (line.empty() ? "" : "") << std::flush;
+    } else if (!line.empty() && ++lines % 10 == 1) {
+      std::cerr << "uvs tune: " << line << "\n";
+    }
+  };
+  uvs::TuneResult result;
+  uvs::Tune(o, scenarios, &result, [&](const uvs::TuneEvaluation& e) { log.Append(e); });
+  if (tty) std::cerr << "\n";
+  uvs::Scenario tuned = scenarios[0];
+  tuned.gains = result.summary.best_gains;
+  uvs::WriteFileAtomic(dir + "/tuned.toml", uvs::ScenarioToToml(tuned));
+  uvs::WriteFileAtomic(dir + "/tune.json", uvs::TuneJson(result, scenarios, o).dump(2) + "\n");
+  std::cout << result.summary.BriefReport() << " -> " << dir << "\n";
+  if (result.summary.status == uvs::TuneStatus::kInfeasible) {
+    std::cerr << "uvs: " << result.summary.message << "\n";
+    return kInfeasible;
+  }
+  return kDone;
+}
+
 int RunPresets() {
   for (const uvs::PresetInfo& p : uvs::ScenarioPresets())
     std::cout << p.name << "\t" << p.description << "\n";
@@ -256,6 +402,32 @@ int main(int argc, char** argv) {
   verify->add_option("--seed", va.options.seed, "certificate: seed of the start grid");
   verify->add_flag("!--no-certificate", va.options.certificate, "skip the certified region");
 
+  TuneArgs ta;
+  CLI::App* tune = app.add_subcommand("tune", "tune Kp, Kv, K1, K2 for convergence time (NLopt over simulations)");
+  tune->add_option("scenarios", ta.files, "scenario files (all get the same gains; the first is written back)");
+  tune->add_option("--preset", ta.presets, "built-in scenarios");
+  tune->add_option("--set", ta.overrides, "override a value in every scenario: section.key=value");
+  tune->add_option("-o,--output", ta.out, "output folder: evaluations.csv, tuned.toml, tune.json");
+  tune->add_option("--resume", ta.resume, "continue the run in this folder by replaying its evaluations.csv");
+  tune->add_option("--aggregate", ta.aggregate, "over scenarios and samples")->check(CLI::IsMember({"mean", "max"}));
+  tune->add_option("--samples", ta.samples, "perturbed initial estimates per scenario");
+  tune->add_option("--perturb-intrinsics", ta.perturb_intrinsics, "+- PCT on au, av, u0, v0");
+  tune->add_option("--perturb-rotation", ta.perturb_rotation, "a random rotation of up to DEG on R-hat");
+  tune->add_option("--torque-limit", ta.torque, "|tau_j| limits, N m (one, or one per joint)");
+  tune->add_option("--velocity-limit", ta.velocity, "|qdot_j| limits, rad/s");
+  tune->add_option("--image-margin", ta.image_margin, "features stay this many px inside the image");
+  tune->add_option("--min-depth", ta.min_depth, "minimum depth (m)");
+  tune->add_flag("--lyapunov", ta.lyapunov, "the Lyapunov identity check must pass");
+  tune->add_option("--horizon", ta.horizon, "simulated seconds per evaluation (default: the scenario's duration)");
+  tune->add_flag("--per-joint-kv", ta.per_joint_kv, "one Kv per joint");
+  tune->add_option("--fix", ta.fix, "pin a gain, e.g. --fix K2=0");
+  tune->add_option("--decades", ta.decades, "search box: start +- this many decades");
+  tune->add_option("--algorithm", ta.algorithm, "GLOBAL[,LOCAL], e.g. GN_CRS2_LM,LN_COBYLA or GN_ISRES,LN_BOBYQA");
+  tune->add_option("--max-evals", ta.max_evals, "evaluations over both stages");
+  tune->add_option("--max-time", ta.max_time, "wall seconds");
+  tune->add_option("--seed", ta.seed, "seed of the global stage and of the perturbations");
+  tune->add_option("--threads", ta.threads, "parallel simulations per evaluation (default: all cores)");
+
   CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios");
 
   try {
@@ -270,6 +442,7 @@ int main(int argc, char** argv) {
     if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian, sim_verify);
     if (verify->parsed()) return RunVerify(va);
     if (identify->parsed()) return RunIdentify(id);
+    if (tune->parsed()) return RunTune(ta);
     if (presets->parsed()) return RunPresets();
   } catch (const uvs::InputError& e) {
     std::cerr << "uvs: error: " << e.what() << "\n";

@@ -2,6 +2,7 @@
 // and the modules above it only read it. Nothing here knows about files.
 #pragma once
 
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -101,6 +102,9 @@ struct Scenario {
   SimSpec sim;
   NoiseSpec noise;
   std::vector<std::string> warnings;  ///< accepted with a warning (orthonormalized R, ...)
+  /// The [tune] table, read only by `uvs tune` (its keys are that command's options), as
+  /// key -> value in TOML syntax.
+  std::map<std::string, std::string> tune;
 };
 
 }  // namespace uvs

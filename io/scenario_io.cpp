@@ -628,8 +628,18 @@ Scenario ParseScenario(const std::string& text, const std::string& source_name,
   ReadAdaptation(rd, rd.Table(root, "", "adaptation", false), &s);
   ReadSim(rd, rd.Table(root, "", "sim", false), &s);
   ReadNoise(rd, rd.Table(root, "", "noise", false), &s);
-  if (const toml::node* tune = root.get("tune"))
+  if (const toml::node* tune = root.get("tune")) {
     if (!tune->is_table()) rd.Fail(tune, "tune", "a table [tune]", Describe(*tune));
+    rd.CheckKeys(*tune->as_table(), "tune",
+                 {"torque_limit", "velocity_limit", "horizon", "max_evals", "max_time", "seed", "samples",
+                  "perturb_intrinsics", "perturb_rotation", "aggregate", "image_margin", "min_depth", "lyapunov",
+                  "fix", "algorithm", "per_joint_kv", "decades"});
+    for (auto&& [k, v] : *tune->as_table()) {
+      std::ostringstream os;
+      v.visit([&os](auto&& x) { os << x; });
+      s.tune[std::string(k.str())] = os.str();
+    }
+  }
 
   if (task && s.task.desired_pixels) {
     if (!s.has_camera)
@@ -780,6 +790,10 @@ std::string ScenarioToToml(const Scenario& s) {
      << "\nstop_on_convergence = " << (m2.stop_on_convergence ? "true" : "false") << "\n";
   os << "\n[noise]\npixel_sigma = " << FormatNumber(s.noise.pixel_sigma)
      << "\nquantize = " << (s.noise.quantize ? "true" : "false") << "\nseed = " << s.noise.seed << "\n";
+  if (!s.tune.empty()) {
+    os << "\n[tune]\n";
+    for (const auto& [k, v] : s.tune) os << k << " = " << v << "\n";
+  }
   return os.str();
 }
 

@@ -19,6 +19,10 @@ nlohmann::json SummaryJson(const Scenario& s, const SimulationResult& r) {
   j["converged_px"] = s.sim.converged_px;
   j["convergence_time_s"] = m.convergence_time_s ? nlohmann::json(*m.convergence_time_s) : nlohmann::json();
   j["max_torque"] = m.max_torque;
+  j["max_abs_tau"] = std::vector<double>(m.max_abs_tau.data(), m.max_abs_tau.data() + m.max_abs_tau.size());
+  j["max_abs_dq"] = std::vector<double>(m.max_abs_dq.data(), m.max_abs_dq.data() + m.max_abs_dq.size());
+  j["min_depth"] = m.min_depth;
+  j["min_image_margin_px"] = m.min_image_margin_px ? nlohmann::json(*m.min_image_margin_px) : nlohmann::json();
   j["theta_angle_deg"] = m.theta_angle_deg;
   j["V0"] = m.V0;
   j["V_final"] = m.V_final;

@@ -170,6 +170,7 @@ class Simulator {
   static void ErrorHandler(int code, const char* module, const char* function, char* msg, void* user);
 
   double ErrorPx(const double* x);  // max_i |xi_i - xi_d,i| under the true camera
+  double Track(const double* x);    // updates the run's extremes; returns ErrorPx
   void ProcessInstants(double t, const double* x, bool first);
   void FormImageTerms(const Measurement& m);
   void Capture(double t, const double* x, double Q);
@@ -200,7 +201,10 @@ class Simulator {
   SampleHistory history_;
 
   std::vector<RawRow> rows_;
-  double max_error_ = 0.0, max_torque_ = 0.0;
+  double max_error_ = 0.0;
+  VectorNd max_abs_tau_, max_abs_dq_;
+  double min_depth_ = std::numeric_limits<double>::infinity();
+  double min_margin_ = std::numeric_limits<double>::infinity();
 };
 
 int Simulator::Rhs(realtype, N_Vector y, N_Vector ydot, void* user) {
@@ -288,6 +292,30 @@ double Simulator::ErrorPx(const double* x) {
   double e = 0.0;
   for (int i = 0; i < p_; ++i)
     e = std::max(e, (im.xi.segment<2>(2 * i) - ctrl_.xi_d.segment<2>(2 * i)).norm());
+  return e;
+}
+
+double Simulator::Track(const double* x) {
+  const VectorNd tau = ClosedLoopOutputs(plant_, ctrl_, held_, x, &ws_).tau.cwiseAbs();
+  const Eigen::Map<const Eigen::VectorXd> dq(x + n_, n_);
+  if (max_abs_tau_.size() == 0) {
+    max_abs_tau_ = tau;
+    max_abs_dq_ = dq.cwiseAbs();
+  }
+  max_abs_tau_ = max_abs_tau_.cwiseMax(tau);
+  max_abs_dq_ = max_abs_dq_.cwiseMax(dq.cwiseAbs());
+  const Image im = ProjectFeatures(sc_.robot, sc_.features, plant_.theta,
+                                   Eigen::Map<const Eigen::VectorXd>(x, n_));
+  double e = 0.0;
+  for (int i = 0; i < p_; ++i) {
+    e = std::max(e, (im.xi.segment<2>(2 * i) - ctrl_.xi_d.segment<2>(2 * i)).norm());
+    min_depth_ = std::min(min_depth_, im.z(i));
+    if (has_image_) {
+      const double u = im.xi(2 * i), v = im.xi(2 * i + 1);
+      min_margin_ = std::min({min_margin_, u, sc_.camera.width - u, v, sc_.camera.height - v});
+    }
+  }
+  max_error_ = std::max(max_error_, e);
   return e;
 }
 
@@ -453,8 +481,7 @@ void Simulator::Run(SimulationResult* result) {
   const double band = spec.converged_px;
   double t = 0.0;
   ProcessInstants(0.0, yv, true);
-  max_error_ = ErrorPx(yv);
-  max_torque_ = ClosedLoopOutputs(plant_, ctrl_, held_, yv, &ws_).tau.cwiseAbs().maxCoeff();
+  Track(yv);
   // Initial checks the integrator's roots cannot see (they only catch a leaving feature).
   {
     const Image im = ProjectFeatures(sc_.robot, sc_.features, plant_.theta, sc_.task.q0);
@@ -542,9 +569,8 @@ void Simulator::Run(SimulationResult* result) {
         }
         double tq;
         Check(CVodeGetQuad(cv, &tq, yQ.get()), "CVodeGetQuad");
-        // Convergence bookkeeping at every step end.
-        const double e = ErrorPx(yv);
-        max_error_ = std::max(max_error_, e);
+        // Convergence bookkeeping and the run's extremes at every step end.
+        const double e = Track(yv);
         if ((e <= band) != inside) {
           const double tc = locate_crossing(t_prev, t, !inside);
           inside = !inside;
@@ -580,14 +606,11 @@ void Simulator::Run(SimulationResult* result) {
           }
         }
         if (flag == CV_TSTOP_RETURN || t >= t_stop) segment_done = true;
-        max_torque_ = std::max(max_torque_,
-                               ClosedLoopOutputs(plant_, ctrl_, held_, yv, &ws_).tau.cwiseAbs().maxCoeff());
       }
       if (sum.status != SimulationStatus::kNotRun) break;
       t = t_stop;
       ProcessInstants(t, yv, false);
-    max_torque_ = std::max(max_torque_,
-                           ClosedLoopOutputs(plant_, ctrl_, held_, yv, &ws_).tau.cwiseAbs().maxCoeff());
+      Track(yv);  // the torque that starts at the instant
       // A row at every camera instant and at output times that fall on the segment end.
       const bool camera_instant = sampled_ && std::abs(t - (k_cam_ - 1) * Ts_) <= 1e-9 * std::max(1.0, t);
       bool output_here = false;
@@ -611,7 +634,11 @@ void Simulator::Run(SimulationResult* result) {
   sum.t_final = t;
   sum.final_error_px = ErrorPx(yv);
   sum.max_error_px = max_error_;
-  sum.max_torque = max_torque_;
+  sum.max_abs_tau = max_abs_tau_;
+  sum.max_abs_dq = max_abs_dq_;
+  sum.max_torque = max_abs_tau_.size() ? max_abs_tau_.maxCoeff() : 0.0;
+  sum.min_depth = min_depth_;
+  if (has_image_) sum.min_image_margin_px = min_margin_;
   const Eigen::Map<const Eigen::VectorXd> xf(yv, nx_);
   sum.theta_angle_deg = ThetaAngle(xf.tail<kThetaSize>(), plant_.theta) * 180.0 / M_PI;
   if (inside) sum.convergence_time_s = entered_at;

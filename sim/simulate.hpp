@@ -44,9 +44,13 @@ struct SimulationSummary {
   std::string reason = "not run";
   double t_final = 0.0;         ///< s, where the run ended
   double final_error_px = 0.0;  ///< max over points of |dxi_i| at the end
-  double max_error_px = 0.0;
+  double max_error_px = 0.0;     ///< extremes are taken at every integrator step end and instant
   std::optional<double> convergence_time_s;  ///< first time after which the error stays in band
   double max_torque = 0.0;      ///< max over time and joints of |tau_j| (N m), gravity included
+  VectorNd max_abs_tau;         ///< per joint max over time of |tau_j| (N m)
+  VectorNd max_abs_dq;          ///< per joint max over time of |qdot_j| (rad/s)
+  double min_depth = 0.0;       ///< m, smallest depth of any point
+  std::optional<double> min_image_margin_px;  ///< with image_size: closest approach to the border
   double theta_angle_deg = 0.0; ///< angle between theta-hat(T) and theta (spec §10)
   double V0 = 0.0, V_final = 0.0;  ///< V_lambda, lambda = 1
   SolverStats solver;

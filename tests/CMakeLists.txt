@@ -27,6 +27,10 @@ target_link_libraries(test_verify PRIVATE uvs_verify uvs_io GTest::gtest_main)
 target_include_directories(test_verify PRIVATE ${CMAKE_SOURCE_DIR})
 gtest_discover_tests(test_verify DISCOVERY_TIMEOUT 60)
 
+add_executable(test_tune tune/test_tune.cpp)
+target_link_libraries(test_tune PRIVATE uvs_tune uvs_io GTest::gtest_main)
+gtest_discover_tests(test_tune DISCOVERY_TIMEOUT 60)
+
 add_executable(test_cli cli/test_cli.cpp)
 target_compile_definitions(test_cli PRIVATE UVS_EXE="$<TARGET_FILE:uvs>"
                            UVS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

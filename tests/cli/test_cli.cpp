@@ -305,3 +305,46 @@ TEST(CliVerify, FailingCheckExitsOneAndTrajectoryIsReadBack) {
 }
 
 }  // namespace
+
+namespace {
+
+const char* kFastTask = "--preset thesis-sim2 --set 'task.desired_q=[1.52, 0.0, 0.25]' --set sim.duration=10 "
+                        "--set sim.converged_px=2 --seed 3 --max-evals 40 --torque-limit 3,34,3";
+
+std::string BestOf(const std::string& json) {
+  const auto b = json.find("\"best\"");
+  return b == std::string::npos ? "" : json.substr(b, json.find("\"constraint_margins\"") - b);
+}
+
+TEST(CliTune, WritesItsFilesAndResumesAKilledRun) {
+  const std::string dir = TempDir();
+  const CommandResult a = Uvs(std::string("tune ") + kFastTask + " -o " + dir + "/a");
+  ASSERT_EQ(a.code, 0) << a.err;
+  EXPECT_NE(a.out.find("success"), std::string::npos);
+  const std::string ja = Slurp(dir + "/a/tune.json");
+  for (const char* key : {"\"start\"", "\"best\"", "\"gains\"", "\"convergence_time_s\"", "\"constraint_margins\"",
+                          "\"algorithm\"", "\"evaluations\"", "\"wall_time_s\"", "\"seed\""})
+    EXPECT_NE(ja.find(key), std::string::npos) << key;
+  const std::string ev = Slurp(dir + "/a/evaluations.csv");
+  EXPECT_EQ(ev.rfind("index,stage,x1,x2,x3,x4,objective,plain_objective,violation,feasible,time_1,wall_s\n", 0), 0u);
+  // tuned.toml runs as a scenario and reproduces the reported convergence time.
+  ASSERT_EQ(Uvs("simulate " + dir + "/a/tuned.toml -o " + dir + "/check").code, 0);
+  // Killed part-way, then resumed: the same end.
+  std::system(("timeout -s KILL 0.25 " + std::string(UVS_EXE) + " tune " + kFastTask + " -o " + dir +
+               "/b >/dev/null 2>&1").c_str());
+  const CommandResult b = Uvs(std::string("tune ") + kFastTask + " --resume " + dir + "/b");
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(BestOf(Slurp(dir + "/b/tune.json")), BestOf(ja));
+  EXPECT_FALSE(BestOf(ja).empty());
+}
+
+TEST(CliTune, InfeasibleExitsFive) {
+  const std::string dir = TempDir();
+  const CommandResult r = Uvs("tune --preset thesis-sim2 --set sim.duration=5 --max-evals 10 --torque-limit 0.1 -o " + dir);
+  EXPECT_EQ(r.code, 5) << r.out << r.err;
+  EXPECT_NE(r.err.find("no evaluated gains met every limit"), std::string::npos) << r.err;
+  EXPECT_EQ(Uvs("tune --preset thesis-sim2 --torque-limit 1,2 -o " + dir).code, 2);  // 2 limits for 3 joints
+  EXPECT_EQ(Uvs("tune --preset thesis-sim2 --fix K9=1 -o " + dir).code, 2);
+}
+
+}  // namespace

@@ -1,0 +1,473 @@
+#include "tune/tune.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <mutex>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include <nlopt.hpp>
+
+#include "sim/simulate.hpp"
+#include "verify/lyapunov.hpp"
+
+namespace uvs {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// A limit is met when exceeded by at most this (relative): 10^log10(g) is not g to the last bit.
+constexpr double kViolationTol = 1e-6;
+using Clock = std::chrono::steady_clock;
+
+std::string Fmt(double v, int prec = 4) {
+  std::ostringstream os;
+  os.precision(prec);
+  os << v;
+  return os.str();
+}
+
+// Which gains are free, in the order of x.
+struct Layout {
+  bool kp = true, kv = true, k1 = true, k2 = true;
+  int kv_count = 1;
+  int size() const { return kp + (kv ? kv_count : 0) + k1 + k2; }
+};
+
+Layout MakeLayout(const TuneOptions& o, int n) {
+  Layout L;
+  L.kp = !o.fixed.count("Kp");
+  L.kv = !o.fixed.count("Kv");
+  L.k1 = !o.fixed.count("K1");
+  L.k2 = !o.fixed.count("K2");
+  L.kv_count = o.per_joint_kv ? n : 1;
+  return L;
+}
+
+std::vector<double> StartPoint(const Layout& L, const Gains& g, int n) {
+  std::vector<double> x;
+  if (L.kp) x.push_back(std::log10(g.Kp(0, 0)));
+  if (L.kv)
+    for (int j = 0; j < L.kv_count; ++j) x.push_back(std::log10(g.Kv(j, j)));
+  if (L.k1) x.push_back(std::log10(g.K1));
+  if (L.k2) x.push_back(std::log10(g.K2));
+  (void)n;
+  return x;
+}
+
+// A seeded perturbation of the initial estimate: intrinsics by up to +-pct, R-hat by a random
+// rotation of up to deg.
+Scenario Perturbed(const Scenario& s, const TuneOptions& o, std::uint64_t seed) {
+  Scenario p = s;
+  if (p.estimate.from_theta) return p;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double f = o.perturb_intrinsics_pct / 100.0;
+  p.estimate.K.au *= 1 + f * u(rng);
+  p.estimate.K.av *= 1 + f * u(rng);
+  p.estimate.K.u0 *= 1 + f * u(rng);
+  p.estimate.K.v0 *= 1 + f * u(rng);
+  Vector3d axis(u(rng), u(rng), u(rng));
+  if (axis.norm() < 1e-9) axis = Vector3d::UnitZ();
+  const double angle = o.perturb_rotation_deg * M_PI / 180.0 * std::abs(u(rng));
+  p.estimate.R = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix() * p.estimate.R;
+  return p;
+}
+
+struct RunOutcome {
+  double time = kNaN;       // convergence time, NaN when not converged within the horizon
+  double final_error = 0, band = 1;
+  double violation = 0.0;   // largest relative excess over a limit
+  bool stopped = false;
+  std::map<std::string, double> used;  // per limit: used / allowed
+};
+
+RunOutcome RunOne(const TuneOptions& o, const Scenario& s) {
+  SimulationOptions so;
+  so.record_trajectory = o.lyapunov;
+  SimulationResult r;
+  Simulate(so, s, &r);
+  const SimulationSummary& m = r.summary;
+  RunOutcome out;
+  out.band = s.sim.converged_px;
+  out.final_error = m.final_error_px;
+  out.stopped = m.status == SimulationStatus::kStopped || m.status == SimulationStatus::kFailed;
+  if (m.status == SimulationStatus::kConverged && m.convergence_time_s) out.time = *m.convergence_time_s;
+  auto excess = [&](const std::string& name, double ratio) {
+    out.used[name] = std::max(out.used.count(name) ? out.used[name] : 0.0, ratio);
+    out.violation = std::max(out.violation, ratio - 1.0);
+  };
+  const int n = s.robot.n();
+  if (!o.torque_limit.empty() && m.max_abs_tau.size() == n)
+    for (int j = 0; j < n; ++j)
+      excess("torque", m.max_abs_tau(j) / o.torque_limit[o.torque_limit.size() == 1 ? 0 : j]);
+  if (!o.velocity_limit.empty() && m.max_abs_dq.size() == n)
+    for (int j = 0; j < n; ++j)
+      excess("velocity", m.max_abs_dq(j) / o.velocity_limit[o.velocity_limit.size() == 1 ? 0 : j]);
+  if (o.image_margin_px && m.min_image_margin_px)
+    excess("image_margin", 1.0 + (*o.image_margin_px - *m.min_image_margin_px) / std::max(1.0, *o.image_margin_px));
+  if (o.min_depth) excess("min_depth", 1.0 + (*o.min_depth - m.min_depth) / *o.min_depth);
+  if (o.lyapunov && s.sim.mode == SimMode::kContinuous) {
+    const LyapunovIdentity id = MeasureLyapunovIdentity(r.trajectory);
+    excess("lyapunov", id.valid ? id.residual / (100.0 * s.sim.rtol) : 2.0);
+  }
+  if (out.stopped) out.violation = std::max(out.violation, 1.0);
+  return out;
+}
+
+class Tuner {
+ public:
+  Tuner(const TuneOptions& o, const std::vector<Scenario>& sc, TuneResult* res,
+        const std::function<void(const TuneEvaluation&)>& sink)
+      : o_(o), res_(res), sink_(sink), n_(sc[0].robot.n()), layout_(MakeLayout(o, n_)) {
+    start_gains_ = sc[0].gains;
+    for (auto& [k, v] : o.fixed) {
+      if (k == "Kp") start_gains_.Kp = v * Eigen::Matrix2d::Identity();
+      if (k == "Kv") start_gains_.Kv = v * MatrixNd::Identity(n_, n_);
+      if (k == "K1") start_gains_.K1 = v;
+      if (k == "K2") start_gains_.K2 = v;
+    }
+    for (std::size_t i = 0; i < sc.size(); ++i) {
+      Scenario base = sc[i];
+      if (o.horizon > 0) base.sim.duration = o.horizon;
+      if (o.samples == 0) {
+        runs_.push_back(base);
+      } else {
+        for (int k = 0; k < o.samples; ++k) runs_.push_back(Perturbed(base, o, o.seed * 1000003ull + i * 1009 + k));
+      }
+    }
+    horizon_ = 0;
+    for (const Scenario& r : runs_) horizon_ = std::max(horizon_, r.sim.duration);
+    threads_ = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+    for (const std::vector<double>& row : o.replay) {
+      const int d = layout_.size();
+      if (static_cast<int>(row.size()) < d + 4) continue;
+      TuneEvaluation e;
+      e.x.assign(row.begin(), row.begin() + d);
+      e.objective = row[d];
+      e.plain_objective = row[d + 1];
+      e.violation = row[d + 2];
+      e.feasible = row[d + 3] != 0.0;
+      e.times.assign(row.begin() + d + 4, row.end());
+      e.replayed = true;
+      cache_[e.x] = e;
+    }
+  }
+
+  void Run();
+
+ private:
+  const TuneEvaluation& Evaluate(const std::vector<double>& x, const std::string& stage);
+  double Penalty(const RunOutcome& r, bool with_violation) const {
+    return horizon_ * (2.0 + std::log10(1.0 + r.final_error / r.band)) +
+           (with_violation ? horizon_ * std::max(0.0, r.violation) : 0.0);
+  }
+  void Report();
+
+  const TuneOptions& o_;
+  TuneResult* res_;
+  std::function<void(const TuneEvaluation&)> sink_;
+  int n_;
+  Layout layout_;
+  Gains start_gains_;
+  std::vector<Scenario> runs_;
+  double horizon_ = 0;
+  int threads_ = 1;
+  std::map<std::vector<double>, TuneEvaluation> cache_;
+  std::vector<double> last_x_;
+  TuneEvaluation last_;
+  // Objective used by the local stage with explicit constraints (no violation term).
+  std::map<std::vector<double>, double> plain_objective_;
+  std::string stage_;
+  Clock::time_point t0_ = Clock::now();
+  int best_index_ = -1;
+  std::exception_ptr abort_;
+};
+
+const TuneEvaluation& Tuner::Evaluate(const std::vector<double>& x, const std::string& stage) {
+  if (x == last_x_ && !res_->evaluations.empty()) return last_;
+  const auto wall0 = Clock::now();
+  TuneEvaluation e;
+  auto hit = cache_.find(x);
+  std::vector<RunOutcome> outs;
+  if (hit != cache_.end()) {
+    e = hit->second;
+  } else {
+    const Gains g = GainsAt(o_, start_gains_, n_, x);
+    outs.resize(runs_.size());
+    std::vector<std::thread> pool;
+    std::mutex mu;
+    std::size_t next = 0;
+    auto worker = [&]() {
+      for (;;) {
+        std::size_t k;
+        {
+          std::lock_guard<std::mutex> lock(mu);
+          if (next >= runs_.size()) return;
+          k = next++;
+        }
+        Scenario s = runs_[k];
+        s.gains = g;
+        outs[k] = RunOne(o_, s);
+      }
+    };
+    const int nt = std::min<int>(threads_, static_cast<int>(runs_.size()));
+    for (int t = 1; t < nt; ++t) pool.emplace_back(worker);
+    worker();
+    for (std::thread& t : pool) t.join();
+    e.x = x;
+    e.feasible = true;
+    std::vector<double> per, plain;
+    for (const RunOutcome& r : outs) {
+      e.times.push_back(r.time);
+      e.violation = std::max(e.violation, r.violation);
+      const bool ok = !std::isnan(r.time) && r.violation <= kViolationTol;
+      e.feasible = e.feasible && ok;
+      per.push_back(ok ? r.time : Penalty(r, true));
+      plain.push_back(!std::isnan(r.time) ? r.time : Penalty(r, false));
+    }
+    auto agg = [&](const std::vector<double>& v) {
+      double a = o_.aggregate == TuneOptions::Aggregate::kMax ? -INFINITY : 0.0;
+      for (double t : v) a = o_.aggregate == TuneOptions::Aggregate::kMax ? std::max(a, t) : a + t / v.size();
+      return a;
+    };
+    e.objective = agg(per);
+    e.plain_objective = agg(plain);
+  }
+  plain_objective_[x] = e.plain_objective;
+  e.index = static_cast<int>(res_->evaluations.size());
+  e.stage = stage;
+  e.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+  res_->evaluations.push_back(e);
+  if (sink_) {
+    try {
+      sink_(e);
+    } catch (...) {
+      // NLopt swallows exceptions of callbacks into a forced stop: keep it and rethrow after.
+      abort_ = std::current_exception();
+      throw nlopt::forced_stop();
+    }
+  }
+  const bool better = best_index_ < 0 ||
+                      (e.feasible && !res_->evaluations[best_index_].feasible) ||
+                      (e.feasible == res_->evaluations[best_index_].feasible &&
+                       e.objective < res_->evaluations[best_index_].objective);
+  if (better) best_index_ = e.index;
+  last_x_ = x;
+  last_ = e;
+  Report();
+  return res_->evaluations.back();
+}
+
+void Tuner::Report() {
+  if (!o_.progress) return;
+  const double el = std::chrono::duration<double>(Clock::now() - t0_).count();
+  const int done = static_cast<int>(res_->evaluations.size());
+  const TuneEvaluation& b = res_->evaluations[best_index_];
+  const Gains g = GainsAt(o_, start_gains_, n_, b.x);
+  std::ostringstream os;
+  os << "eval " << done << "/" << o_.max_evals << ", " << Fmt(done / std::max(el, 1e-9), 3) << "/s, best "
+     << Fmt(b.objective) << (b.feasible ? " s" : " (infeasible)") << " at Kp " << Fmt(g.Kp(0, 0), 3) << " Kv "
+     << Fmt(g.Kv(0, 0), 3) << " K1 " << Fmt(g.K1, 3) << " K2 " << Fmt(g.K2, 3) << ", ~"
+     << Fmt(el / std::max(done, 1) * std::max(0, o_.max_evals - done), 3) << " s left";
+  o_.progress(os.str());
+}
+
+void Tuner::Run() {
+  TuneSummary& sum = res_->summary;
+  const int d = layout_.size();
+  sum.seed = o_.seed;
+  if (layout_.kp) sum.variables.push_back("log10 Kp");
+  if (layout_.kv)
+    for (int j = 0; j < layout_.kv_count; ++j)
+      sum.variables.push_back(layout_.kv_count == 1 ? "log10 Kv" : "log10 Kv" + std::to_string(j + 1));
+  if (layout_.k1) sum.variables.push_back("log10 K1");
+  if (layout_.k2) sum.variables.push_back("log10 K2");
+  const std::vector<double> x0 = StartPoint(layout_, start_gains_, n_);
+  for (double v : x0)
+    if (!std::isfinite(v)) throw std::invalid_argument("a free gain is 0 at the start: pin it with fixed (e.g. K2=0)");
+  const TuneEvaluation start = [&] {
+    try {
+      return Evaluate(x0, "start");
+    } catch (const nlopt::forced_stop&) {
+      std::rethrow_exception(abort_);
+    }
+  }();
+  sum.start_gains = GainsAt(o_, start_gains_, n_, x0);
+  sum.start_objective = start.objective;
+  sum.start_feasible = start.feasible;
+  sum.start_times = start.times;
+
+  std::vector<double> lb(d), ub(d);
+  for (int i = 0; i < d; ++i) {
+    lb[i] = x0[i] - o_.decades;
+    ub[i] = x0[i] + o_.decades;
+  }
+  const bool limits = !o_.torque_limit.empty() || !o_.velocity_limit.empty() || o_.image_margin_px ||
+                      o_.min_depth || o_.lyapunov;
+  std::string local = o_.local_algorithm.empty() ? (limits ? "LN_COBYLA" : "LN_BOBYQA") : o_.local_algorithm;
+  sum.algorithm = o_.global_algorithm + " + " + local;
+  auto remaining_time = [&]() {
+    return o_.max_time > 0 ? o_.max_time - std::chrono::duration<double>(Clock::now() - t0_).count() : 0.0;
+  };
+  struct Ctx {
+    Tuner* self;
+    std::string stage;
+    bool plain;
+  };
+  auto objective = [](unsigned dim, const double* x, double*, void* data) -> double {
+    auto* c = static_cast<Ctx*>(data);
+    const std::vector<double> v(x, x + dim);
+    const TuneEvaluation& e = c->self->Evaluate(v, c->stage);
+    return c->plain ? c->self->plain_objective_[v] : e.objective;
+  };
+  auto constraint = [](unsigned dim, const double* x, double*, void* data) -> double {
+    auto* c = static_cast<Ctx*>(data);
+    return c->self->Evaluate(std::vector<double>(x, x + dim), c->stage).violation - kViolationTol;
+  };
+  const int global_evals = o_.global_algorithm == "none" ? 0 : static_cast<int>(o_.global_fraction * o_.max_evals);
+  nlopt::srand(o_.seed);
+  if (global_evals > 1 && d > 0) {
+    nlopt::opt opt(o_.global_algorithm.c_str(), d);
+    opt.set_lower_bounds(lb);
+    opt.set_upper_bounds(ub);
+    Ctx ctx{this, "global", false};
+    opt.set_min_objective(objective, &ctx);
+    opt.set_maxeval(global_evals - 1);
+    if (o_.max_time > 0) opt.set_maxtime(std::max(1e-3, remaining_time()));
+    std::vector<double> x = x0;
+    double f;
+    try {
+      opt.optimize(x, f);
+    } catch (const std::exception&) {
+      // roundoff or forced stops end the stage; the best point so far stays
+    }
+    if (abort_) std::rethrow_exception(abort_);
+  }
+  const int used = static_cast<int>(res_->evaluations.size());
+  if (local != "none" && o_.max_evals - used > 1 && d > 0 && (o_.max_time <= 0 || remaining_time() > 0)) {
+    nlopt::opt opt(local.c_str(), d);
+    opt.set_lower_bounds(lb);
+    opt.set_upper_bounds(ub);
+    const bool explicit_constraints = local == "LN_COBYLA" && limits;
+    Ctx ctx{this, "local", explicit_constraints};
+    opt.set_min_objective(objective, &ctx);
+    if (explicit_constraints) opt.add_inequality_constraint(constraint, &ctx, 1e-6);
+    opt.set_maxeval(o_.max_evals - used);
+    opt.set_xtol_abs(1e-3);  // a thousandth of a decade
+    opt.set_initial_step(std::vector<double>(d, 0.25));
+    if (o_.max_time > 0) opt.set_maxtime(std::max(1e-3, remaining_time()));
+    std::vector<double> x = res_->evaluations[best_index_].x;
+    double f;
+    try {
+      opt.optimize(x, f);
+    } catch (const std::exception&) {
+    }
+    if (abort_) std::rethrow_exception(abort_);
+  }
+
+  const TuneEvaluation& best = res_->evaluations[best_index_];
+  sum.best_gains = GainsAt(o_, start_gains_, n_, best.x);
+  sum.best_objective = best.objective;
+  sum.best_times = best.times;
+  sum.evaluations = static_cast<int>(res_->evaluations.size());
+  for (const TuneEvaluation& e : res_->evaluations) sum.replayed += e.replayed;
+  if (best.feasible) {
+    sum.status = TuneStatus::kSuccess;
+    sum.message = "best " + Fmt(best.objective) + " s (start " +
+                  (start.feasible ? Fmt(start.objective) + " s" : std::string("infeasible")) + ")";
+  } else {
+    sum.status = TuneStatus::kInfeasible;
+    sum.message = "no evaluated gains met every limit and converged within " + Fmt(horizon_) +
+                  " s; the least infeasible exceeds a limit by " + Fmt(100 * best.violation, 3) + " % (" +
+                  Fmt(best.objective) + " penalized)";
+  }
+  // Margins at the best point, from a re-run (cheap next to the search).
+  for (const Scenario& r0 : runs_) {
+    Scenario s = r0;
+    s.gains = sum.best_gains;
+    const RunOutcome out = RunOne(o_, s);
+    for (auto& [name, ratio] : out.used)
+      sum.margins[name] = std::min(sum.margins.count(name) ? sum.margins[name] : 1.0, 1.0 - ratio);
+  }
+  sum.wall_time_s = std::chrono::duration<double>(Clock::now() - t0_).count();
+  if (o_.progress) o_.progress("");
+}
+
+}  // namespace
+
+bool TuneOptions::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& s) {
+    if (why) *why = s;
+    return false;
+  };
+  if (samples < 0) return fail("samples must be >= 0");
+  if (max_evals < 1) return fail("max_evals must be >= 1");
+  if (!(decades > 0)) return fail("decades must be > 0");
+  if (!(global_fraction >= 0 && global_fraction <= 1)) return fail("global_fraction must be in [0, 1]");
+  for (double t : torque_limit)
+    if (!(t > 0)) return fail("torque limits must be > 0");
+  for (double v : velocity_limit)
+    if (!(v > 0)) return fail("velocity limits must be > 0");
+  for (auto& [k, v] : fixed) {
+    if (k != "Kp" && k != "Kv" && k != "K1" && k != "K2") return fail("fixed: unknown gain " + k);
+    if (!(v >= 0)) return fail("fixed: " + k + " must be >= 0");
+  }
+  if (global_algorithm != "none" && nlopt_algorithm_from_string(global_algorithm.c_str()) < 0)
+    return fail("unknown NLopt algorithm " + global_algorithm);
+  if (!local_algorithm.empty() && local_algorithm != "none" &&
+      nlopt_algorithm_from_string(local_algorithm.c_str()) < 0)
+    return fail("unknown NLopt algorithm " + local_algorithm);
+  return true;
+}
+
+const char* ToString(TuneStatus s) {
+  switch (s) {
+    case TuneStatus::kNotRun: return "not_run";
+    case TuneStatus::kSuccess: return "success";
+    case TuneStatus::kInfeasible: return "infeasible";
+    case TuneStatus::kFailed: return "failed";
+  }
+  return "?";
+}
+
+std::string TuneSummary::BriefReport() const {
+  std::ostringstream os;
+  os.precision(4);
+  os << ToString(status) << ": " << message << "; Kp " << best_gains.Kp(0, 0) << " Kv " << best_gains.Kv(0, 0)
+     << " K1 " << best_gains.K1 << " K2 " << best_gains.K2 << "; " << evaluations << " evaluations ("
+     << replayed << " replayed), " << wall_time_s << " s";
+  return os.str();
+}
+
+Gains GainsAt(const TuneOptions& o, const Gains& start, int n, const std::vector<double>& x) {
+  const Layout L = MakeLayout(o, n);
+  Gains g = start;
+  std::size_t k = 0;
+  if (L.kp) g.Kp = std::pow(10.0, x[k++]) / start.Kp(0, 0) * start.Kp;
+  if (L.kv) {
+    if (L.kv_count == 1) {
+      g.Kv = std::pow(10.0, x[k++]) / start.Kv(0, 0) * start.Kv;
+    } else {
+      for (int j = 0; j < n; ++j) g.Kv(j, j) = std::pow(10.0, x[k++]);
+    }
+  }
+  if (L.k1) g.K1 = std::pow(10.0, x[k++]);
+  if (L.k2) g.K2 = std::pow(10.0, x[k++]);
+  return g;
+}
+
+void Tune(const TuneOptions& options, const std::vector<Scenario>& scenarios, TuneResult* result,
+          const std::function<void(const TuneEvaluation&)>& on_evaluation) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("TuneOptions: " + why);
+  if (scenarios.empty()) throw std::invalid_argument("Tune: no scenario");
+  *result = TuneResult{};
+  Tuner t(options, scenarios, result, on_evaluation);
+  t.Run();
+}
+
+}  // namespace uvs

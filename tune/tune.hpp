@@ -1,0 +1,98 @@
+// uvs tune: the gains Kp, Kv, K1, K2 that reach the 1 px band fastest, by NLopt over many
+// simulations (a global stage, then a local one), under optional limits of the real robot and
+// camera. Ceres style: TuneOptions (IsValid), TuneSummary (starts "not run").
+//
+// Variables are log10 of each gain (Kv optionally per joint) within +- `decades` of the start.
+// An evaluation simulates every scenario (x every perturbed sample of its initial estimate) over
+// `horizon` seconds, in parallel threads; its objective is the mean (or max) convergence time.
+// A run that breaks a limit, stops early or does not converge is infeasible: in the global
+// stage it gets a graded penalty (horizon x (2 + log10(1 + error/band)) + horizon x violation)
+// so that a derivative-free search still sees a slope; in the local stage COBYLA gets the
+// limits as explicit constraints (BOBYQA, without constraints, gets the penalty).
+#pragma once
+
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/scenario.hpp"
+
+namespace uvs {
+
+struct TuneOptions {
+  enum class Aggregate { kMean, kMax };
+  Aggregate aggregate = Aggregate::kMean;
+  int samples = 0;                      ///< perturbed initial estimates per scenario (0: the scenario's own)
+  double perturb_intrinsics_pct = 0.0;  ///< +- this % on au, av, u0, v0 of the estimate
+  double perturb_rotation_deg = 0.0;    ///< a random rotation of up to this angle on R-hat
+  std::vector<double> torque_limit;     ///< N m per joint (one value: all joints); empty: none
+  std::vector<double> velocity_limit;   ///< rad/s per joint; empty: none
+  std::optional<double> image_margin_px;///< features stay this far inside the image
+  std::optional<double> min_depth;      ///< m
+  bool lyapunov = false;                ///< the Lyapunov identity check must pass (continuous)
+  double horizon = 0.0;                 ///< s of simulated time per evaluation; 0: each scenario's duration
+  bool per_joint_kv = false;
+  std::map<std::string, double> fixed;  ///< gains pinned: "Kp", "Kv", "K1", "K2" -> value
+  double decades = 1.5;                 ///< search box: start +- this many decades
+  std::string global_algorithm = "GN_CRS2_LM";  ///< GN_CRS2_LM | GN_ISRES | GN_DIRECT_L | none
+  std::string local_algorithm = "";     ///< LN_COBYLA (default with limits) | LN_BOBYQA (default otherwise) | none
+  int max_evals = 200;                  ///< over both stages
+  double global_fraction = 0.6;         ///< share of max_evals for the global stage
+  double max_time = 0.0;                ///< s of wall time, 0: none
+  unsigned seed = 1;
+  int threads = 0;                      ///< 0: all cores
+  /// Evaluations known before the run (from evaluations.csv): replayed instead of simulated.
+  std::vector<std::vector<double>> replay;  ///< each: x, objective, plain_objective, violation, feasible, times...
+  std::function<void(const std::string&)> progress;  ///< a live status line
+  bool IsValid(std::string* why) const;
+};
+
+/// One evaluation: the point, its objective and what it measured.
+struct TuneEvaluation {
+  int index = 0;
+  std::string stage;             ///< "start" | "global" | "local"
+  std::vector<double> x;         ///< log10 of the free gains
+  double objective = 0.0;        ///< aggregated convergence time, or the penalty
+  double plain_objective = 0.0;  ///< the same without the violation term (COBYLA's objective)
+  double violation = 0.0;        ///< largest relative excess over a limit (0: none)
+  bool feasible = false;         ///< every run converged within the horizon, inside every limit
+  std::vector<double> times;     ///< convergence time per run (NaN: not converged)
+  bool replayed = false;
+  double wall_s = 0.0;
+};
+
+enum class TuneStatus { kNotRun, kSuccess, kInfeasible, kFailed };
+const char* ToString(TuneStatus s);
+
+struct TuneSummary {
+  TuneStatus status = TuneStatus::kNotRun;
+  std::string message = "not run";
+  std::vector<std::string> variables;   ///< "log10 Kp", ...
+  Gains start_gains, best_gains;
+  double start_objective = 0.0, best_objective = 0.0;
+  bool start_feasible = false;
+  std::vector<double> start_times, best_times;  ///< per run (NaN: not converged)
+  std::map<std::string, double> margins;         ///< per limit: 1 - used / allowed, at the best point
+  int evaluations = 0, replayed = 0;
+  std::string algorithm;
+  unsigned seed = 1;
+  double wall_time_s = 0.0;
+  std::string BriefReport() const;
+};
+
+struct TuneResult {
+  TuneSummary summary;
+  std::vector<TuneEvaluation> evaluations;  ///< in order
+};
+
+/// Tunes the gains of scenarios[0] (all scenarios get the same gains). `on_evaluation` is
+/// called after every evaluation (to append it to evaluations.csv as it finishes).
+void Tune(const TuneOptions& options, const std::vector<Scenario>& scenarios, TuneResult* result,
+          const std::function<void(const TuneEvaluation&)>& on_evaluation = {});
+
+/// The gains at a point x of the search (log10 values of the free gains).
+Gains GainsAt(const TuneOptions& options, const Gains& start, int n, const std::vector<double>& x);
+
+}  // namespace uvs
