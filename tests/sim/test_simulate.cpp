@@ -313,9 +313,15 @@ TEST(Simulate, DelayMeansNoImageBeforeTheDelayedSample) {
                       "sim.delay_samples=3", "sim.output_period=0.01"}));
   for (std::size_t k = 0; k < r.trajectory.rows.size(); ++k) {
     const double t = Col(r, "t", k);
-    if (t <= 0.03 + 1e-12) EXPECT_EQ(Col(r, "dq1", k), 0.0) << "t = " << t;
-    if (t < 0.03 - 1e-12) EXPECT_TRUE(std::isnan(Col(r, "mu1", k))) << "t = " << t;
-    if (t >= 0.05) EXPECT_NE(Col(r, "dq1", k), 0.0) << "t = " << t;
+    if (t <= 0.03 + 1e-12) {
+      EXPECT_EQ(Col(r, "dq1", k), 0.0) << "t = " << t;
+    }
+    if (t < 0.03 - 1e-12) {
+      EXPECT_TRUE(std::isnan(Col(r, "mu1", k))) << "t = " << t;
+    }
+    if (t >= 0.05) {
+      EXPECT_NE(Col(r, "dq1", k), 0.0) << "t = " << t;
+    }
   }
 }
 
