@@ -64,9 +64,13 @@ add_library(uvs_io io/scenario_io.cpp io/atomic_file.cpp io/json_io.cpp io/csv_i
   io/verify_output.cpp io/tune_io.cpp ${UVS_PRESETS_CPP})
 target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)
 
+# ---- reports: pages and figures from what the others wrote
+add_library(uvs_reports reports/report.cpp)
+target_link_libraries(uvs_reports PUBLIC uvs_io PRIVATE nlohmann_json::nlohmann_json)
+
 # ---- cli: the uvs executable
 add_executable(uvs cli/main.cpp)
-target_link_libraries(uvs PRIVATE uvs_io uvs_sim uvs_identify uvs_verify uvs_tune uvs_core CLI11::CLI11 Ceres::ceres)
+target_link_libraries(uvs PRIVATE uvs_reports uvs_io uvs_sim uvs_identify uvs_verify uvs_tune uvs_core CLI11::CLI11 Ceres::ceres)
 
 if(UVS_BUILD_TESTS)
   enable_testing()

@@ -23,8 +23,10 @@ demo: build
 	@mkdir -p $(DEMO)
 	$(BUILD)/uvs model --preset thesis-sim2 -o $(DEMO)/model.json
 	$(BUILD)/uvs simulate --preset thesis-sim2 --verify -o $(DEMO)/thesis-sim2
-	@echo "demo: thesis-sim2 simulated (80 s, CVODES); results in $(DEMO)/thesis-sim2:"
-	@echo "      trajectory.csv, summary.json (with the verify checks), scenario.toml; the model at q0 in $(DEMO)/model.json"
+	$(BUILD)/uvs report $(DEMO)/thesis-sim2 -o $(DEMO)/report
+	@echo "demo: thesis-sim2 simulated (80 s, CVODES) and verified; results in $(DEMO)/thesis-sim2"
+	@echo "      (trajectory.csv, summary.json, scenario.toml); the model at q0 in $(DEMO)/model.json"
+	@echo "      the report: $(CURDIR)/$(DEMO)/report/index.html"
 
 bench: build
 	@for b in $(BUILD)/bench/bench_*; do [ -x "$$b" ] && "$$b"; done

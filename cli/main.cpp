@@ -23,6 +23,7 @@
 #include "io/identify_output.hpp"
 #include "io/log_io.hpp"
 #include "io/sim_output.hpp"
+#include "reports/report.hpp"
 #include "io/tune_io.hpp"
 #include "tune/tune.hpp"
 #include "io/verify_output.hpp"
@@ -331,6 +332,17 @@ int RunTune(const TuneArgs& a) {
   return kDone;
 }
 
+int RunReport(const std::vector<std::string>& dirs, const std::string& out) {
+  uvs::ReportSummary summary;
+  uvs::MakeReport(uvs::ReportOptions{}, dirs, out, &summary);
+  if (summary.status != uvs::ReportStatus::kSuccess) {
+    std::cerr << "uvs: " << summary.message << "\n";
+    return kRunStopped;
+  }
+  std::cout << summary.BriefReport() << " -> " << out << "/index.html\n";
+  return kDone;
+}
+
 int RunPresets() {
   for (const uvs::PresetInfo& p : uvs::ScenarioPresets())
     std::cout << p.name << "\t" << p.description << "\n";
@@ -428,6 +440,12 @@ int main(int argc, char** argv) {
   tune->add_option("--seed", ta.seed, "seed of the global stage and of the perturbations");
   tune->add_option("--threads", ta.threads, "parallel simulations per evaluation (default: all cores)");
 
+  std::vector<std::string> report_dirs;
+  std::string report_out;
+  CLI::App* report = app.add_subcommand("report", "an HTML page and summary.md of simulate/verify/identify/tune outputs");
+  report->add_option("dirs", report_dirs, "output folders (several: overlaid and compared)")->required();
+  report->add_option("-o,--output", report_out, "report folder: index.html, summary.md, figures/")->required();
+
   CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios");
 
   try {
@@ -443,6 +461,7 @@ int main(int argc, char** argv) {
     if (verify->parsed()) return RunVerify(va);
     if (identify->parsed()) return RunIdentify(id);
     if (tune->parsed()) return RunTune(ta);
+    if (report->parsed()) return RunReport(report_dirs, report_out);
     if (presets->parsed()) return RunPresets();
   } catch (const uvs::InputError& e) {
     std::cerr << "uvs: error: " << e.what() << "\n";

@@ -348,3 +348,19 @@ TEST(CliTune, InfeasibleExitsFive) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CliReport, WritesThePageAndRejectsBadFolders) {
+  const std::string dir = TempDir();
+  ASSERT_EQ(Uvs("simulate --preset thesis-sim2 --set sim.duration=2 -o " + dir + "/sim").code, 0);
+  const CommandResult r = Uvs("report " + dir + "/sim -o " + dir + "/rep");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("index.html"), std::string::npos);
+  EXPECT_TRUE(Exists(dir + "/rep/index.html"));
+  EXPECT_TRUE(Exists(dir + "/rep/summary.md"));
+  EXPECT_EQ(Uvs("report " + dir + "/missing -o " + dir + "/rep2").code, 2);
+  EXPECT_FALSE(Exists(dir + "/rep2/index.html"));
+}
+
+}  // namespace

@@ -15,7 +15,9 @@
 #include "verify/lyapunov.hpp"
 #include "tests/common/random_scenarios.hpp"
 
-// Counts every heap allocation of the process, for the no-allocation test.
+// Counts every heap allocation of the process, for the no-allocation test. GCC cannot see that
+// these replacements pair malloc with free and warns; the pairing is right.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 static std::atomic<long> g_allocations{0};
 void* operator new(std::size_t n) {
   ++g_allocations;
@@ -31,6 +33,15 @@ void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+// Over-aligned types (Eigen's fixed-size members) come through the aligned forms.
+void* operator new(std::size_t n, std::align_val_t a) {
+  ++g_allocations;
+  const std::size_t al = static_cast<std::size_t>(a);
+  if (void* p = std::aligned_alloc(al, (n + al - 1) / al * al)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace uvs {
 namespace {

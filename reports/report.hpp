@@ -1,0 +1,36 @@
+// uvs report: a self-contained convergence report (index.html + summary.md) of one or more
+// output folders of simulate / verify / identify / tune. It reads only what those wrote and
+// recomputes nothing; figures are gnuplot SVGs made from .dat/.gp files kept beside them in
+// REPORT_DIR/figures, so a user can restyle and re-render them.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace uvs {
+
+struct ReportOptions {
+  std::string gnuplot = "gnuplot";  ///< the gnuplot executable
+  int width = 720, height = 380;    ///< px of every figure
+  bool IsValid(std::string* why) const;
+};
+
+enum class ReportStatus { kNotRun, kSuccess, kFailed };
+
+struct ReportSummary {
+  ReportStatus status = ReportStatus::kNotRun;
+  std::string message = "not run";
+  std::vector<std::string> figures;   ///< names, each with .dat, .gp, .svg in figures/
+  std::vector<std::string> warnings;  ///< shown at the top of the page
+  std::string BriefReport() const;
+};
+
+/// Builds REPORT_DIR from the run folders. Bad folders are InputErrors (file, what is missing);
+/// a gnuplot failure is status kFailed with its message.
+void MakeReport(const ReportOptions& options, const std::vector<std::string>& dirs, const std::string& out,
+                ReportSummary* summary);
+
+/// HTML-escapes user text (&, <, >, ", ').
+std::string HtmlEscape(const std::string& s);
+
+}  // namespace uvs

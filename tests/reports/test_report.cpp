@@ -1,0 +1,162 @@
+// uvs report: every figure is valid SVG, the page is self-contained, its numbers are the runs'
+// own, user text is escaped, and a headless browser renders it.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "io/scenario_io.hpp"
+#include "io/sim_output.hpp"
+#include "io/verify_output.hpp"
+#include "reports/report.hpp"
+#include "sim/simulate.hpp"
+#include "verify/verify.hpp"
+
+namespace uvs {
+namespace {
+namespace fs = std::filesystem;
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string TempDir() {
+  char tmpl[] = "/tmp/uvs_report_XXXXXX";
+  return mkdtemp(tmpl);
+}
+
+// A simulated run (and its verify output) written the way the CLI writes them.
+std::string MakeRun(const std::string& root, const std::string& name, const std::vector<std::string>& o) {
+  const Scenario s = LoadScenarioPreset("thesis-sim2", o);
+  SimulationResult r;
+  Simulate(SimulationOptions{}, s, &r);
+  VerifyOptions vo;
+  vo.certificate = false;
+  VerifyReport v;
+  Verify(vo, s, r, &v);
+  const std::string dir = root + "/" + name;
+  WriteSimulationOutput(dir, s, r, {{"verify", VerifyJson(s, r, v)}});
+  WriteVerifyOutput(dir + "-verify", s, r, v);
+  return dir;
+}
+
+class Report : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = TempDir();
+    run_ = MakeRun(root_, "thesis", {"sim.duration=20"});
+    ReportSummary summary;
+    MakeReport(ReportOptions{}, {run_, run_ + "-verify"}, root_ + "/report", &summary);
+    ASSERT_EQ(summary.status, ReportStatus::kSuccess) << summary.message;
+    figures_ = summary.figures;
+  }
+  static std::string root_, run_;
+  static std::vector<std::string> figures_;
+};
+std::string Report::root_, Report::run_;
+std::vector<std::string> Report::figures_;
+
+TEST_F(Report, EveryFigureIsValidSvgWithItsDataAndScript) {
+  const std::vector<std::string> expected = {"joint_velocities", "image_errors", "parameter_errors", "image_paths",
+                                             "lyapunov", "torques", "ranks"};
+  for (const std::string& f : expected)
+    EXPECT_NE(std::find(figures_.begin(), figures_.end(), f), figures_.end()) << f;
+  for (const std::string& f : figures_) {
+    const std::string base = root_ + "/report/figures/" + f;
+    ASSERT_TRUE(fs::exists(base + ".svg")) << f;
+    EXPECT_TRUE(fs::exists(base + ".gp")) << f;
+    const int rc = std::system(("xmllint --noout '" + base + ".svg' 2>/dev/null").c_str());
+    EXPECT_EQ(WEXITSTATUS(rc), 0) << f << ".svg does not parse";
+    const std::string svg = Slurp(base + ".svg");
+    EXPECT_NE(svg.find("width=\"720\" height=\"380\""), std::string::npos) << f;  // the expected size
+  }
+  // The data files the scripts plot are there, so a user can restyle and re-render.
+  EXPECT_TRUE(fs::exists(root_ + "/report/figures/joint_velocities_0.dat"));
+  EXPECT_EQ(std::system(("cd '" + root_ + "/report/figures' && gnuplot torques.gp").c_str()), 0);
+}
+
+TEST_F(Report, PageIsSelfContainedAndItsNumbersAreTheRunsOwn) {
+  const std::string html = Slurp(root_ + "/report/index.html");
+  // No external reference: the only URLs are XML namespace names inside the inline SVGs.
+  std::regex url(R"((src|href)\s*=\s*["']?(https?:|//))", std::regex::icase);
+  EXPECT_FALSE(std::regex_search(html, url));
+  std::string stripped = std::regex_replace(html, std::regex(R"(xmlns(:\w+)?="http://www\.w3\.org/[^"]*")"), "");
+  EXPECT_EQ(stripped.find("http://"), std::string::npos);
+  EXPECT_EQ(stripped.find("https://"), std::string::npos);
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  EXPECT_EQ(html.find("<img"), std::string::npos);
+  // Numbers: each simulation row equals summary.json's value (written with 9 digits).
+  const nlohmann::json summary = nlohmann::json::parse(Slurp(run_ + "/summary.json"));
+  for (const char* key : {"final_error_px", "max_error_px", "max_torque", "theta_angle_deg"}) {
+    const std::regex cell(std::string(":") + key + "\">([^<]+)<");
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(html, m, cell)) << key;
+    EXPECT_NEAR(std::stod(m[1]), summary[key].get<double>(), 1e-8 * std::abs(summary[key].get<double>())) << key;
+  }
+  // Not converged in 20 s: a warning at the top.
+  EXPECT_LT(html.find("id=\"warnings\""), html.find("<h2>"));
+  EXPECT_NE(html.find("not_converged"), std::string::npos);
+  const std::string md = Slurp(root_ + "/report/summary.md");
+  EXPECT_NE(md.find("| final_error_px |"), std::string::npos);
+  EXPECT_NE(md.find("| lyapunov_identity | pass |"), std::string::npos);
+}
+
+TEST(ReportText, ScriptInAScenarioNameIsEscaped) {
+  const std::string root = TempDir();
+  const std::string dir = MakeRun(root, "evil", {"name=\"<script>alert(1)</script>\"", "sim.duration=1",
+                                                 "description=\"a & b <b>\""});
+  ReportSummary s;
+  MakeReport(ReportOptions{}, {dir}, root + "/report", &s);
+  ASSERT_EQ(s.status, ReportStatus::kSuccess);
+  const std::string html = Slurp(root + "/report/index.html");
+  EXPECT_EQ(html.find("<script>alert"), std::string::npos);
+  EXPECT_NE(html.find("&lt;script&gt;alert(1)&lt;/script&gt;"), std::string::npos);
+  EXPECT_NE(html.find("a &amp; b &lt;b&gt;"), std::string::npos);
+  EXPECT_EQ(HtmlEscape("'\""), "&#39;&quot;");
+}
+
+TEST(ReportText, SeveralRunsAreOverlaid) {
+  const std::string root = TempDir();
+  const std::string a = MakeRun(root, "thesis", {"sim.duration=5"});
+  const std::string b = MakeRun(root, "faster", {"sim.duration=5", "gains.Kv=0.5"});
+  ReportSummary s;
+  MakeReport(ReportOptions{}, {a, b}, root + "/report", &s);
+  ASSERT_EQ(s.status, ReportStatus::kSuccess);
+  const std::string gp = Slurp(root + "/report/figures/image_errors.gp");
+  EXPECT_NE(gp.find("image_errors_0.dat"), std::string::npos);
+  EXPECT_NE(gp.find("image_errors_1.dat"), std::string::npos);
+  EXPECT_THROW(MakeReport(ReportOptions{}, {root + "/nothing"}, root + "/r2", &s), InputError);
+}
+
+TEST_F(Report, HeadlessChromiumRendersIt) {
+  if (std::system("command -v chromium >/dev/null 2>&1") != 0) GTEST_SKIP() << "chromium is not installed";
+  const std::string flags =
+      "--headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking "
+      "--disable-component-update --disable-sync --user-data-dir=" + root_ + "/chromium --window-size=1000,2400 ";
+  const std::string blank = root_ + "/blank.html";
+  std::ofstream(blank) << "<!DOCTYPE html><html><body></body></html>";
+  const auto shot = [&](const std::string& page, const std::string& png) {
+    std::system(("timeout 120 chromium " + flags + "--screenshot=" + png + " file://" + page + " >/dev/null 2>&1").c_str());
+    return fs::exists(png) ? fs::file_size(png) : 0;
+  };
+  const auto empty = shot(blank, root_ + "/blank.png");
+  const auto page = shot(root_ + "/report/index.html", root_ + "/page.png");
+  ASSERT_GT(empty, 0u) << "chromium made no screenshot";
+  // A white page compresses to a few kB; the report's text, tables and plots do not.
+  EXPECT_GT(page, 10 * empty) << page << " vs blank " << empty;
+  // Each figure rendered at its size: a screenshot of the SVG alone is not blank either.
+  const auto fig = shot(root_ + "/report/figures/image_paths.svg", root_ + "/fig.png");
+  EXPECT_GT(fig, 3 * empty);
+}
+
+}  // namespace
+}  // namespace uvs
