@@ -3,24 +3,14 @@
 #include <cstdio>
 #include <sstream>
 
+#include "core/format.hpp"
 #include "io/csv_io.hpp"
 #include "io/errors.hpp"
+#include "io/json_util.hpp"
 #include "io/output_dir.hpp"
 
 namespace uvs {
 namespace {
-
-template <class Derived> nlohmann::json Arr(const Eigen::MatrixBase<Derived>& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (int i = 0; i < v.size(); ++i) a.push_back(v(i));
-  return a;
-}
-
-template <class Derived> nlohmann::json Rows(const Eigen::MatrixBase<Derived>& M) {
-  nlohmann::json a = nlohmann::json::array();
-  for (int r = 0; r < M.rows(); ++r) a.push_back(Arr(M.row(r)));
-  return a;
-}
 
 nlohmann::json IntrinsicsJson(const Intrinsics& k) {
   return {{"au", k.au}, {"av", k.av}, {"u0", k.u0}, {"v0", k.v0}, {"skew", k.skew}};
@@ -31,17 +21,13 @@ nlohmann::json CameraJson(const CameraDecomposition& d) {
   j["valid"] = d.valid;
   if (!d.valid) j["message"] = d.message;
   j["intrinsics"] = IntrinsicsJson(d.K);
-  j["R"] = Rows(d.R);
-  j["t"] = Arr(d.t);
-  j["M"] = Rows(d.M_normalized);
+  j["R"] = JsonRows(d.R);
+  j["t"] = JsonArray(d.t);
+  j["M"] = JsonRows(d.M_normalized);
   return j;
 }
 
-std::string Num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.12g", v);
-  return buf;
-}
+std::string Num(double v) { return FormatSig(v, 12); }
 
 }  // namespace
 
@@ -74,13 +60,13 @@ nlohmann::json IdentificationJson(const IdentifyResult& r, const LogReadReport& 
               {"rows_skipped", log.skipped.size()}, {"skipped", log.skipped}};
   j["samples"] = s.samples;
   j["observations"] = s.observations;
-  j["linear"] = {{"singular_values", Arr(s.singular_values)},
+  j["linear"] = {{"singular_values", JsonArray(s.singular_values)},
                  {"observability", s.observability},
                  {"rank", s.rank},
                  {"rank_measured", s.rank_measured},
                  {"coplanar", s.coplanar},
                  {"planarity", s.planarity},
-                 {"theta", Arr(s.theta_linear)},
+                 {"theta", JsonArray(s.theta_linear)},
                  {"rms_px", s.linear_rms_px}};
   j["nonlinear"] = {{"iterations", s.iterations},
                     {"termination", s.termination},
@@ -88,7 +74,7 @@ nlohmann::json IdentificationJson(const IdentifyResult& r, const LogReadReport& 
                     {"final_cost", s.final_cost},
                     {"inliers", s.inliers},
                     {"outlier_samples", s.outlier_samples}};
-  j["theta"] = Arr(s.theta);
+  j["theta"] = JsonArray(s.theta);
   j["camera"] = CameraJson(s.camera);
   j["intrinsics_std"] = {{"au", s.intrinsics_std(0)}, {"av", s.intrinsics_std(1)},
                          {"u0", s.intrinsics_std(2)}, {"v0", s.intrinsics_std(3)},
@@ -97,7 +83,7 @@ nlohmann::json IdentificationJson(const IdentifyResult& r, const LogReadReport& 
   j["wall_time_s"] = s.wall_time_s;
   j["linear_wall_time_s"] = s.linear_wall_time_s;
   if (s.has_truth) {
-    j["truth"] = {{"theta", Arr(*truth)},
+    j["truth"] = {{"theta", JsonArray(*truth)},
                   {"angle_rad", s.angle_rad},
                   {"relative_error", s.relative_error},
                   {"linear_angle_rad", s.linear_angle_rad},
@@ -110,7 +96,7 @@ nlohmann::json IdentificationJson(const IdentifyResult& r, const LogReadReport& 
     nlohmann::json o;
     o["dir"] = online->dir;
     o["t"] = online->t;
-    o["theta_hat"] = Arr(online->theta_hat);
+    o["theta_hat"] = JsonArray(online->theta_hat);
     o["angle_to_offline_rad"] = ThetaAngle(online->theta_hat, s.theta);
     o["relative_error_to_offline"] = ThetaRelativeError(online->theta_hat, s.theta);
     if (truth) {

@@ -10,6 +10,7 @@
 #include <Eigen/Eigenvalues>
 #include <toml++/toml.h>
 
+#include "core/format.hpp"
 #include "io/presets_data.hpp"
 
 namespace uvs {
@@ -42,11 +43,7 @@ std::string Describe(const toml::node& n) {
   return Shorten(os.str());
 }
 
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+std::string Num(double v) { return FormatSig(v, 6); }
 
 class Reader {
  public:

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "io/errors.hpp"
+#include "io/json_util.hpp"
 
 namespace uvs {
 namespace {
@@ -18,7 +19,6 @@ std::string Num(double v) {
   return buf;
 }
 
-nlohmann::json J(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 nlohmann::json GainsJson(const Gains& g) {
   nlohmann::json kv = nlohmann::json::array();
@@ -28,7 +28,7 @@ nlohmann::json GainsJson(const Gains& g) {
 
 nlohmann::json Times(const std::vector<double>& t) {
   nlohmann::json a = nlohmann::json::array();
-  for (double v : t) a.push_back(J(v));
+  for (double v : t) a.push_back(JsonNumber(v));
   return a;
 }
 
@@ -104,9 +104,9 @@ nlohmann::json TuneJson(const TuneResult& r, const std::vector<Scenario>& scenar
   j["scenarios"] = nlohmann::json::array();
   for (const Scenario& sc : scenarios) j["scenarios"].push_back(sc.name);
   j["variables"] = s.variables;
-  j["start"] = {{"gains", GainsJson(s.start_gains)}, {"objective", J(s.start_objective)},
+  j["start"] = {{"gains", GainsJson(s.start_gains)}, {"objective", JsonNumber(s.start_objective)},
                 {"feasible", s.start_feasible}, {"convergence_time_s", Times(s.start_times)}};
-  j["best"] = {{"gains", GainsJson(s.best_gains)}, {"objective", J(s.best_objective)},
+  j["best"] = {{"gains", GainsJson(s.best_gains)}, {"objective", JsonNumber(s.best_objective)},
                {"convergence_time_s", Times(s.best_times)}};
   j["constraint_margins"] = s.margins;
   j["algorithm"] = s.algorithm;

@@ -7,21 +7,14 @@
 
 #include "io/csv_io.hpp"
 #include "io/errors.hpp"
+#include "io/json_util.hpp"
 #include "io/output_dir.hpp"
 #include "io/scenario_io.hpp"
 
 namespace uvs {
 namespace {
 
-nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
-
-template <class Derived> nlohmann::json Arr(const Eigen::MatrixBase<Derived>& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (int i = 0; i < v.size(); ++i) a.push_back(Num(v(i)));
-  return a;
-}
-
-nlohmann::json Opt(const std::optional<double>& v) { return v ? Num(*v) : nlohmann::json(); }
+nlohmann::json Opt(const std::optional<double>& v) { return v ? JsonNumber(*v) : nlohmann::json(); }
 
 }  // namespace
 
@@ -32,33 +25,33 @@ nlohmann::json VerifyJson(const Scenario& s, const SimulationResult& sim, const 
   j["simulation"] = {{"status", ToString(sim.summary.status)}, {"reason", sim.summary.reason}};
   nlohmann::json checks = nlohmann::json::array();
   for (const Check& c : r.checks)
-    checks.push_back({{"name", c.name}, {"verdict", ToString(c.verdict)}, {"value", Num(c.value)},
-                      {"tolerance", Num(c.tolerance)}, {"t_worst", Num(c.t_worst)}, {"note", c.note}});
+    checks.push_back({{"name", c.name}, {"verdict", ToString(c.verdict)}, {"value", JsonNumber(c.value)},
+                      {"tolerance", JsonNumber(c.tolerance)}, {"t_worst", JsonNumber(c.t_worst)}, {"note", c.note}});
   j["checks"] = checks;
   const Diagnosis& d = r.diagnosis;
   j["diagnosis"] = {{"state", d.state},
                     {"note", d.note},
-                    {"final_error_px", Num(d.final_error_px)},
-                    {"band_px", Num(d.band_px)},
-                    {"tail_decay_rate", Num(d.tail_decay_rate)},
+                    {"final_error_px", JsonNumber(d.final_error_px)},
+                    {"band_px", JsonNumber(d.band_px)},
+                    {"tail_decay_rate", JsonNumber(d.tail_decay_rate)},
                     {"remaining_time_s", Opt(d.remaining_time_s)},
-                    {"tail_max_qdot", Num(d.tail_max_qdot)},
-                    {"L_dxi_relative", Num(d.L_dxi_relative)},
-                    {"theta_angle_deg_start", Num(d.theta_angle_deg_start)},
-                    {"theta_angle_deg_end", Num(d.theta_angle_deg_end)},
+                    {"tail_max_qdot", JsonNumber(d.tail_max_qdot)},
+                    {"L_dxi_relative", JsonNumber(d.L_dxi_relative)},
+                    {"theta_angle_deg_start", JsonNumber(d.theta_angle_deg_start)},
+                    {"theta_angle_deg_end", JsonNumber(d.theta_angle_deg_end)},
                     {"theta_trend", d.theta_trend}};
   const Certificate& c = r.certificate;
   j["certificate"] = {{"computed", c.computed},
                       {"reason", c.reason},
                       {"note", c.note},
-                      {"c_star", c.computed ? Num(c.c_star) : nlohmann::json()},
-                      {"lambda", c.computed ? Num(c.lambda) : nlohmann::json()},
-                      {"V0", c.computed ? Num(c.V0) : nlohmann::json()},
-                      {"c_lambda", c.computed ? Num(c.c_lambda) : nlohmann::json()},
+                      {"c_star", c.computed ? JsonNumber(c.c_star) : nlohmann::json()},
+                      {"lambda", c.computed ? JsonNumber(c.lambda) : nlohmann::json()},
+                      {"V0", c.computed ? JsonNumber(c.V0) : nlohmann::json()},
+                      {"c_lambda", c.computed ? JsonNumber(c.c_lambda) : nlohmann::json()},
                       {"certified", c.certified},
-                      {"boundary_q", c.computed ? Arr(c.boundary_q) : nlohmann::json()},
+                      {"boundary_q", c.computed ? JsonArray(c.boundary_q) : nlohmann::json()},
                       {"boundary_constraint", c.boundary_constraint},
-                      {"boundary_residual", Num(c.boundary_residual)},
+                      {"boundary_residual", JsonNumber(c.boundary_residual)},
                       {"K1_max", Opt(c.K1_max)},
                       {"angle_max_deg", Opt(c.angle_max_deg)},
                       {"starts", c.starts},

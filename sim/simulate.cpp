@@ -15,6 +15,7 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
+#include "core/format.hpp"
 #include "sim/noise.hpp"
 
 namespace uvs {
@@ -107,12 +108,7 @@ std::unique_ptr<JacobianEvaluator> MakeJacobian(int n) {
   }
 }
 
-std::string Fmt(double v, int prec = 6) {
-  std::ostringstream os;
-  os.precision(prec);
-  os << v;
-  return os.str();
-}
+std::string Fmt(double v, int prec = 6) { return FormatSig(v, prec); }
 
 // One trajectory row as captured during integration; derived columns are computed after
 // the timed loop.

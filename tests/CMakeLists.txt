@@ -38,6 +38,7 @@ gtest_discover_tests(test_reports DISCOVERY_TIMEOUT 60)
 add_executable(test_cli cli/test_cli.cpp)
 target_compile_definitions(test_cli PRIVATE UVS_EXE="$<TARGET_FILE:uvs>"
                            UVS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-target_link_libraries(test_cli PRIVATE GTest::gtest_main)
+target_link_libraries(test_cli PRIVATE uvs_io GTest::gtest_main)
+target_include_directories(test_cli PRIVATE ${CMAKE_SOURCE_DIR})
 add_dependencies(test_cli uvs)
 gtest_discover_tests(test_cli DISCOVERY_TIMEOUT 60)

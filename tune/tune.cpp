@@ -12,6 +12,7 @@
 
 #include <nlopt.hpp>
 
+#include "core/format.hpp"
 #include "sim/simulate.hpp"
 #include "verify/lyapunov.hpp"
 
@@ -23,12 +24,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kViolationTol = 1e-6;
 using Clock = std::chrono::steady_clock;
 
-std::string Fmt(double v, int prec = 4) {
-  std::ostringstream os;
-  os.precision(prec);
-  os << v;
-  return os.str();
-}
+std::string Fmt(double v, int prec = 4) { return FormatSig(v, prec); }
 
 // Which gains are free, in the order of x.
 struct Layout {

@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
+#include "core/format.hpp"
 #include "core/rank.hpp"
 
 namespace uvs {
@@ -15,12 +16,7 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string Fmt(double v, int prec = 4) {
-  std::ostringstream os;
-  os.precision(prec);
-  os << v;
-  return os.str();
-}
+std::string Fmt(double v, int prec = 4) { return FormatSig(v, prec); }
 
 // One trajectory row, read back into the state and the derived quantities the checks need.
 struct RowState {

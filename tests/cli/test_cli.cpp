@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/common/random_scenarios.hpp"
+
 namespace {
 
 struct CommandResult {
@@ -215,30 +217,13 @@ TEST(CliIdentify, IdentifiesTheCameraFromASimulationAndComparesOnline) {
 TEST(CliIdentify, CoplanarLogExitsFour) {
   const std::string dir = TempDir();
   // A turntable whose points all lie at one height: coplanar whatever the motion.
-  WriteFile(dir + "/table.toml", R"(name = "table"
-[robot]
-[[robot.links]]
-alpha = 0
-a = 0
-d = 0
-m = 1.0
-inertia = [0.01, 0.01, 0.01]
-[camera]
-au = 800
-av = 800
-u0 = 320
-v0 = 240
-R = [[0.8, 0.6, 0], [0.36, -0.48, -0.8], [-0.48, 0.64, -0.6]]
-t = [0, 0, 2]
-image_size = [640, 480]
+  WriteFile(dir + "/table.toml", std::string(uvs::kCoplanarTurntable) + R"(
 [estimate]
 au = 800
 av = 800
 u0 = 320
 v0 = 240
 R = [[0.8, 0.6, 0], [0.36, -0.48, -0.8], [-0.48, 0.64, -0.6]]
-[features]
-points = [[0.2, 0, 0], [0.3, 0.1, 0], [0.25, -0.1, 0]]
 [task]
 q0 = [0]
 dq0 = [1.0]

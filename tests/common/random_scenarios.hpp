@@ -48,4 +48,26 @@ inline Scenario RandomScenario(int seed, const std::vector<std::string>& extra =
   return LoadScenarioPreset("thesis-sim2", o);
 }
 
+// A turntable (one vertical joint) whose feature points all lie at one height, seen obliquely:
+// coplanar whatever the motion. Tests append [estimate], [task], [gains] and the rest.
+inline const char* kCoplanarTurntable = R"(name = "coplanar-turntable"
+[robot]
+[[robot.links]]
+alpha = 0
+a = 0
+d = 0
+m = 1.0
+inertia = [0.01, 0.01, 0.01]
+[camera]
+au = 800
+av = 800
+u0 = 320
+v0 = 240
+R = [[0.8, 0.6, 0], [0.36, -0.48, -0.8], [-0.48, 0.64, -0.6]]
+t = [0, 0, 2]
+image_size = [640, 480]
+[features]
+points = [[0.2, 0, 0], [0.3, 0.1, 0], [0.25, -0.1, 0]]
+)";
+
 }  // namespace uvs

@@ -74,29 +74,13 @@ TEST(Verify, RankOnePsiFailsThePsiCheck) {
   EXPECT_EQ(Find(Verified(ok, Simulated(ok)), "psi_rank").verdict, Verdict::kPass);
 }
 
-const char* kTurntable = R"(name = "coplanar-turntable"
-[robot]
-[[robot.links]]
-alpha = 0
-a = 0
-d = 0
-m = 1.0
-inertia = [0.01, 0.01, 0.01]
-[camera]
-au = 800
-av = 800
-u0 = 320
-v0 = 240
-R = [[0.8, 0.6, 0], [0.36, -0.48, -0.8], [-0.48, 0.64, -0.6]]
-t = [0, 0, 2]
+const std::string kTurntable = std::string(kCoplanarTurntable) + R"(
 [estimate]
 au = 700
 av = 850
 u0 = 300
 v0 = 260
 R = [[0.8, 0.6, 0], [0.36, -0.48, -0.8], [-0.48, 0.64, -0.6]]
-[features]
-points = [[0.2, 0, 0], [0.3, 0.1, 0], [0.25, -0.1, 0]]
 [task]
 q0 = [0]
 dq0 = [1.0]

@@ -1,0 +1,25 @@
+// Eigen vectors and matrices as JSON arrays (rows of arrays); non-finite values as null.
+#pragma once
+
+#include <cmath>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+namespace uvs {
+
+inline nlohmann::json JsonNumber(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+template <class Derived> nlohmann::json JsonArray(const Eigen::MatrixBase<Derived>& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int i = 0; i < v.size(); ++i) a.push_back(JsonNumber(v(i)));
+  return a;
+}
+
+template <class Derived> nlohmann::json JsonRows(const Eigen::MatrixBase<Derived>& M) {
+  nlohmann::json a = nlohmann::json::array();
+  for (int r = 0; r < M.rows(); ++r) a.push_back(JsonArray(M.row(r)));
+  return a;
+}
+
+}  // namespace uvs
