@@ -453,12 +453,17 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
     }
     if (!r.identification.is_null()) {
       const nlohmann::json& id = r.identification;
-      html << "<table><tr><th class=\"l\">identified</th><th>value</th><th>std</th></tr>";
-      md << "| identified | value | std |\n|---|---|---|\n";
+      html << "<table><tr><th class=\"l\">identified</th><th>value</th><th>std</th><th>true</th></tr>";
+      md << "| identified | value | std | true |\n|---|---|---|---|\n";
       for (const char* k : {"au", "av", "u0", "v0", "skew"}) {
-        html << "<tr><td class=\"l\">" << k << "</td><td>" << Num(id["camera"]["intrinsics"][k], 9) << "</td><td>"
-             << Num(id["intrinsics_std"][k]) << "</td></tr>";
-        md << "| " << k << " | " << Num(id["camera"]["intrinsics"][k], 9) << " | " << Num(id["intrinsics_std"][k]) << " |\n";
+        const nlohmann::json& est = id["camera"]["intrinsics"][k];
+        // identification.json keeps est - true when the scenario had a [camera]
+        nlohmann::json truth;
+        if (id.contains("truth") && est.is_number() && id["truth"]["intrinsics_error"][k].is_number())
+          truth = est.get<double>() - id["truth"]["intrinsics_error"][k].get<double>();
+        html << "<tr><td class=\"l\">" << k << "</td><td>" << Num(est, 9) << "</td><td>" << Num(id["intrinsics_std"][k])
+             << "</td><td>" << Num(truth, 9) << "</td></tr>";
+        md << "| " << k << " | " << Num(est, 9) << " | " << Num(id["intrinsics_std"][k]) << " | " << Num(truth, 9) << " |\n";
       }
       html << "</table>\n";
       md << "\n";

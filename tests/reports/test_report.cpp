@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/scenario_io.hpp"
+#include "io/identify_output.hpp"
 #include "io/sim_output.hpp"
 #include "io/verify_output.hpp"
 #include "reports/report.hpp"
@@ -135,6 +136,30 @@ TEST(ReportText, SeveralRunsAreOverlaid) {
   EXPECT_NE(gp.find("image_errors_0.dat"), std::string::npos);
   EXPECT_NE(gp.find("image_errors_1.dat"), std::string::npos);
   EXPECT_THROW(MakeReport(ReportOptions{}, {root + "/nothing"}, root + "/r2", &s), InputError);
+}
+
+TEST(ReportText, IdentificationShowsResidualsAndTheTruth) {
+  const std::string root = TempDir();
+  const Scenario s = LoadScenarioPreset("thesis-sim2", {"sim.duration=5"});
+  SimulationResult sim;
+  Simulate(SimulationOptions{}, s, &sim);
+  IdentificationData data;
+  const int cq = sim.trajectory.Column("q1"), cu = sim.trajectory.Column("u1");
+  for (const std::vector<double>& row : sim.trajectory.rows) {
+    data.t.push_back(row[0]);
+    data.q.push_back(Eigen::Map<const Eigen::VectorXd>(row.data() + cq, 3));
+    data.pixels.push_back(Eigen::Map<const Eigen::VectorXd>(row.data() + cu, 6));
+  }
+  IdentifyResult id;
+  Identify(IdentifyOptions{}, s.robot, s.features, data, s.camera.Theta(), &id);
+  WriteIdentificationOutput(root + "/id", id, LogReadReport{}, s.camera.Theta(), std::nullopt, 0, 0);
+  ReportSummary rs;
+  MakeReport(ReportOptions{}, {root + "/id"}, root + "/report", &rs);
+  ASSERT_EQ(rs.status, ReportStatus::kSuccess) << rs.message;
+  EXPECT_TRUE(fs::exists(root + "/report/figures/identify_residuals_0.svg"));
+  const std::string html = Slurp(root + "/report/index.html");
+  EXPECT_NE(html.find("<td class=\"l\">au</td><td>800</td>"), std::string::npos);
+  EXPECT_NE(html.find("<th>true</th>"), std::string::npos);
 }
 
 TEST_F(Report, HeadlessChromiumRendersIt) {
