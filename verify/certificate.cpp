@@ -233,7 +233,7 @@ Certificate CertifyRegion(const VerifyOptions& options, const Scenario& s) {
   const double E0 = ImageTerm(s, q0);
   const double KE0 = 0.5 * s.task.dq0.dot(EvaluateDynamics(s.robot, q0, s.task.dq0).H * s.task.dq0);
   const double D = cert.c_star - E0, sdot = th.dot(th0), tt = th.squaredNorm(), hh = th0.squaredNorm();
-  const double A = 0.5 * K1 * tt, B = D + K1 * sdot, C = 0.5 * K1 * hh + KE0;
+  const double A = 0.5 * K1 * tt, B = D + K1 * sdot;  // C enters through V0 below
   cert.lambda = B > 0 ? B / (2 * A) : 1.0;
   cert.c_lambda = cert.lambda * cert.c_star;
   cert.V0 = KE0 + cert.lambda * E0 + 0.5 * K1 * (cert.lambda * th - th0).squaredNorm();
