@@ -70,6 +70,18 @@ double ThetaRelativeError(const Vector12d& theta_hat, const Vector12d& theta) {
   return (lambda * theta_hat - theta).norm() / theta.norm();
 }
 
+Matrix34d NormalizeProjection(const Vector12d& theta, const std::vector<Vector3d>& points) {
+  Matrix34d M = MatrixFromTheta(theta);
+  M /= M.block<1, 3>(2, 0).norm();
+  double depth_sum = 0.0;
+  if (points.empty()) {
+    depth_sum = M(2, 3);
+  } else {
+    for (const Vector3d& x : points) depth_sum += M.block<1, 3>(2, 0).dot(x) + M(2, 3);
+  }
+  return depth_sum < 0.0 ? Matrix34d(-M) : M;
+}
+
 CameraDecomposition DecomposeTheta(const Vector12d& theta, const std::vector<Vector3d>& points) {
   CameraDecomposition out;
   Matrix34d M = MatrixFromTheta(theta);
@@ -78,14 +90,7 @@ CameraDecomposition DecomposeTheta(const Vector12d& theta, const std::vector<Vec
     out.message = "m3bar is zero: no depth direction";
     return out;
   }
-  M /= n3;
-  double depth_sum = 0.0;
-  if (points.empty()) {
-    depth_sum = M(2, 3);
-  } else {
-    for (const Vector3d& x : points) depth_sum += M.block<1, 3>(2, 0).dot(x) + M(2, 3);
-  }
-  if (depth_sum < 0.0) M = -M;
+  M = NormalizeProjection(theta, points);
   out.M_normalized = M;
 
   // RQ of A = M-bar through a QR of the row-reversed transpose: with E the exchange matrix,

@@ -57,6 +57,10 @@ struct CameraDecomposition {
   Matrix34d M_normalized = Matrix34d::Zero();  ///< M / |m3bar|, sign fixed
 };
 
+/// M-hat / |m3bar| with the sign that makes the depths of `points` sum positive (no points:
+/// m34 > 0), spec §10. m3bar must be nonzero.
+Matrix34d NormalizeProjection(const Vector12d& theta, const std::vector<Vector3d>& points = {});
+
 /// Normalize M-hat by |m3bar|, choosing the sign so that the depths of `points` (base
 /// frame, m) sum positive (no points: so that m34 > 0, the base origin in front), then
 /// RQ-decompose M-bar = K R with diag(K) > 0 and t = K^-1 m4.

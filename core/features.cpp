@@ -10,6 +10,10 @@ Image ProjectFeatures(const RobotModel& model, const Features& features, const V
   ComputeKinematics(model, q, &rd);
   FeatureData<double> fd;
   ComputeFeatures(features, rd, &fd);
+  return ImageOf(fd, theta);
+}
+
+Image ImageOf(const FeatureData<double>& fd, const Vector12d& theta) {
   Image im;
   im.z.resize(fd.p);
   im.xi.resize(2 * fd.p);
@@ -19,6 +23,12 @@ Image ProjectFeatures(const RobotModel& model, const Features& features, const V
     im.xi.segment<2>(2 * i) = xi;
   }
   return im;
+}
+
+double MaxPointError(const Eigen::VectorXd& dxi) {
+  double e = 0.0;
+  for (int i = 0; i + 1 < dxi.size(); i += 2) e = std::max(e, dxi.segment<2>(i).norm());
+  return e;
 }
 
 PoseFit SolveDesiredPose(const RobotModel& model, const Features& features,
@@ -79,8 +89,7 @@ PoseFit SolveDesiredPose(const RobotModel& model, const Features& features,
     residual(fit.q, &r, &Jr);
   }
   residual(fit.q, &r, nullptr);
-  fit.residual_px = 0.0;
-  for (int i = 0; i < p; ++i) fit.residual_px = std::max(fit.residual_px, r.segment<2>(2 * i).norm());
+  fit.residual_px = MaxPointError(r);
   return fit;
 }
 

@@ -43,6 +43,11 @@ struct Image {
 };
 Image ProjectFeatures(const RobotModel& model, const Features& features, const Vector12d& theta,
                       const VectorNd& q);
+/// The same for points already positioned (ComputeFeatures done).
+Image ImageOf(const FeatureData<double>& fd, const Vector12d& theta);
+
+/// max over points of |dxi_i| (px), dxi = xi - xi_d (2p): the error the band is checked on.
+double MaxPointError(const Eigen::VectorXd& dxi);
 
 /// Result of SolveDesiredPose.
 struct PoseFit {

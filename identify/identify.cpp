@@ -56,8 +56,6 @@ class ReprojectionCost final : public ceres::SizedCostFunction<2, 12> {
   double inv_s2_;
 };
 
-Vector12d ToTheta(const Matrix34d& M) { return ThetaFromMatrix(M); }
-
 // r = R (theta' - theta'_0): a block with the Jacobian R, for the covariance problem.
 struct LinearFactor {
   LinearFactor(const Eigen::Matrix<double, 12, 12>& R, const double* x0) : R_(R) {
@@ -74,14 +72,11 @@ struct LinearFactor {
   Eigen::Matrix<double, 12, 1> x0_;
 };
 
-// theta normalized per spec §10: |m3bar| = 1, depths of the data positive.
-Vector12d NormalizeTheta(const Vector12d& theta, const std::vector<Vector3d>& pts) {
-  Matrix34d M = MatrixFromTheta(theta);
-  M /= M.block<1, 3>(2, 0).norm();
-  double depth = 0.0;
-  for (const Vector3d& x : pts) depth += M.block<1, 3>(2, 0).dot(x) + M(2, 3);
-  if (depth < 0.0) M = -M;
-  return ThetaFromMatrix(M);
+// theta of a normalized-coordinates estimate, normalized per spec §10 (|m3bar| = 1, depths of
+// the data positive).
+Vector12d Denormalized(const HartleyNormalization& nz, const Vector12d& theta_n,
+                       const std::vector<Vector3d>& pts) {
+  return ThetaFromMatrix(NormalizeProjection(ThetaFromMatrix(nz.Denormalize(MatrixFromTheta(theta_n))), pts));
 }
 
 Eigen::Matrix<double, 5, 1> IntrinsicsOf(const CameraDecomposition& d) {
@@ -195,7 +190,7 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   sum.observability = sv(10) / sv(0);
   sum.rank_measured = NoiseRank(sv, options.rank_noise_factor, options.rank_rel_tol);
   Vector12d theta_n = V.col(11);
-  const Vector12d theta_lin = NormalizeTheta(ToTheta(nz.Denormalize(MatrixFromTheta(theta_n))), pts);
+  const Vector12d theta_lin = Denormalized(nz, theta_n, pts);
   sum.theta_linear = theta_lin;
   // The consistent stack needs a physical camera to reproject with; a degenerate linear
   // estimate (as coplanar data give: a 4-dimensional null space) falls back to the noise rule.
@@ -275,7 +270,7 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   }
   Vector12d theta_opt_n;
   for (int k = 0; k < 12; ++k) theta_opt_n(k) = params[k];
-  sum.theta = NormalizeTheta(ToTheta(nz.Denormalize(MatrixFromTheta(theta_opt_n))), pts);
+  sum.theta = Denormalized(nz, theta_opt_n, pts);
   sum.camera = DecomposeTheta(sum.theta, pts);
 
   // Residuals, robust weights, inliers.
@@ -376,9 +371,9 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
         tp(k) += h;
         tm(k) -= h;
         const CameraDecomposition dp =
-            DecomposeTheta(NormalizeTheta(ToTheta(nz.Denormalize(MatrixFromTheta(tp))), pts), pts);
+            DecomposeTheta(Denormalized(nz, tp, pts), pts);
         const CameraDecomposition dm =
-            DecomposeTheta(NormalizeTheta(ToTheta(nz.Denormalize(MatrixFromTheta(tm))), pts), pts);
+            DecomposeTheta(Denormalized(nz, tm, pts), pts);
         J.col(k) = (IntrinsicsOf(dp) - IntrinsicsOf(dm)) / (2 * h);
       }
       const Eigen::Matrix<double, 5, 5> Ci = J * C * J.transpose() * sum.s2;

@@ -285,10 +285,7 @@ void Simulator::ErrorHandler(int, const char* module, const char* function, char
 double Simulator::ErrorPx(const double* x) {
   const Image im = ProjectFeatures(sc_.robot, sc_.features, plant_.theta,
                                    Eigen::Map<const Eigen::VectorXd>(x, n_));
-  double e = 0.0;
-  for (int i = 0; i < p_; ++i)
-    e = std::max(e, (im.xi.segment<2>(2 * i) - ctrl_.xi_d.segment<2>(2 * i)).norm());
-  return e;
+  return MaxPointError(im.xi - ctrl_.xi_d);
 }
 
 double Simulator::Track(const double* x) {
@@ -302,9 +299,8 @@ double Simulator::Track(const double* x) {
   max_abs_dq_ = max_abs_dq_.cwiseMax(dq.cwiseAbs());
   const Image im = ProjectFeatures(sc_.robot, sc_.features, plant_.theta,
                                    Eigen::Map<const Eigen::VectorXd>(x, n_));
-  double e = 0.0;
+  const double e = MaxPointError(im.xi - ctrl_.xi_d);
   for (int i = 0; i < p_; ++i) {
-    e = std::max(e, (im.xi.segment<2>(2 * i) - ctrl_.xi_d.segment<2>(2 * i)).norm());
     min_depth_ = std::min(min_depth_, im.z(i));
     if (has_image_) {
       const double u = im.xi(2 * i), v = im.xi(2 * i + 1);
@@ -697,7 +693,7 @@ void Simulator::Derive(SimulationResult* result) {
     ComputeDynamics(sc_.robot, &rd);
     FeatureData<double> fd;
     ComputeFeatures(sc_.features, rd, &fd);
-    const Image im = ProjectFeatures(sc_.robot, sc_.features, plant_.theta, q);
+    const Image im = ImageOf(fd, plant_.theta);
     const Eigen::VectorXd dxi = im.xi - ctrl_.xi_d;
     for (int i = 0; i < 2 * p_; ++i) row.push_back(im.xi(i));
     for (int i = 0; i < 2 * p_; ++i) row.push_back(dxi(i));

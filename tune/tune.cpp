@@ -43,14 +43,13 @@ Layout MakeLayout(const TuneOptions& o, int n) {
   return L;
 }
 
-std::vector<double> StartPoint(const Layout& L, const Gains& g, int n) {
+std::vector<double> StartPoint(const Layout& L, const Gains& g) {
   std::vector<double> x;
   if (L.kp) x.push_back(std::log10(g.Kp(0, 0)));
   if (L.kv)
     for (int j = 0; j < L.kv_count; ++j) x.push_back(std::log10(g.Kv(j, j)));
   if (L.k1) x.push_back(std::log10(g.K1));
   if (L.k2) x.push_back(std::log10(g.K2));
-  (void)n;
   return x;
 }
 
@@ -282,7 +281,7 @@ void Tuner::Run() {
       sum.variables.push_back(layout_.kv_count == 1 ? "log10 Kv" : "log10 Kv" + std::to_string(j + 1));
   if (layout_.k1) sum.variables.push_back("log10 K1");
   if (layout_.k2) sum.variables.push_back("log10 K2");
-  const std::vector<double> x0 = StartPoint(layout_, start_gains_, n_);
+  const std::vector<double> x0 = StartPoint(layout_, start_gains_);
   for (double v : x0)
     if (!std::isfinite(v)) throw std::invalid_argument("a free gain is 0 at the start: pin it with fixed (e.g. K2=0)");
   const TuneEvaluation start = [&] {

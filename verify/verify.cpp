@@ -111,12 +111,11 @@ Pointwise Evaluate(const Scenario& s, const Vector12d& theta, const Eigen::Vecto
   ComputeMassMatrixDerivatives(s.robot, &rd);
   FeatureData<double> fd;
   ComputeFeatures(s.features, rd, &fd);
-  const Image im = ProjectFeatures(s.robot, s.features, theta, r.q);
+  const Image im = ImageOf(fd, theta);
   const Eigen::VectorXd dxi = im.xi - xi_d;
   w.kinetic = 0.5 * r.dq.dot(rd.H * r.dq);
   w.image = ImageEnergy(im.z, dxi, s.gains.Kp);
-  w.error_px = 0.0;
-  for (int i = 0; i < p; ++i) w.error_px = std::max(w.error_px, dxi.segment<2>(2 * i).norm());
+  w.error_px = MaxPointError(dxi);
 
   // psi = sum_i (z_1 / z_i) A_i(theta-hat), true depths (thesis 3.32).
   Eigen::Matrix<double, 3, 2> psi = Eigen::Matrix<double, 3, 2>::Zero();

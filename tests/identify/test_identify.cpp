@@ -160,7 +160,9 @@ TEST(Identify, RobustToGrossOutliers) {
   EXPECT_LE(m.outlier_samples.size(), log.corrupted.size() + 2);
   // Their robust weights are small; the inliers' are 1.
   for (const ObservationResidual& o : r.residuals)
-    if (std::hypot(o.ru, o.rv) > 10.0) EXPECT_LT(o.weight, 0.1);
+    if (std::hypot(o.ru, o.rv) > 10.0) {
+      EXPECT_LT(o.weight, 0.1);
+    }
 }
 
 TEST(Identify, ReportedStandardDeviationMatchesTheSpreadOver200Runs) {
