@@ -194,9 +194,10 @@ int RunVerify(const VerifyArgs& a) {
 struct TuneArgs {
   std::vector<std::string> files, presets, overrides, fix;
   std::string out, resume, aggregate, algorithm, torque, velocity;
-  std::optional<int> samples, max_evals, threads;
+  std::optional<int> samples, max_evals, threads, local_starts;
   std::optional<unsigned> seed;
-  std::optional<double> perturb_intrinsics, perturb_rotation, horizon, max_time, image_margin, min_depth, decades;
+  std::optional<double> perturb_intrinsics, perturb_rotation, horizon, max_time, image_margin, min_depth, decades,
+      global_fraction, local_xtol;
   bool lyapunov = false, per_joint_kv = false;
 };
 
@@ -238,6 +239,9 @@ uvs::TuneOptions TuneOptionsFrom(const TuneArgs& a, const uvs::Scenario& s) {
   num("perturb_intrinsics", &o.perturb_intrinsics_pct);
   num("perturb_rotation", &o.perturb_rotation_deg);
   num("decades", &o.decades);
+  num("local_starts", &o.local_starts);
+  num("global_fraction", &o.global_fraction);
+  num("local_xtol", &o.local_xtol);
   if (t.count("image_margin")) o.image_margin_px = ParseList("[tune] image_margin", t.at("image_margin")).at(0);
   if (t.count("min_depth")) o.min_depth = ParseList("[tune] min_depth", t.at("min_depth")).at(0);
   if (t.count("lyapunov")) o.lyapunov = t.at("lyapunov") == "true";
@@ -261,6 +265,9 @@ uvs::TuneOptions TuneOptionsFrom(const TuneArgs& a, const uvs::Scenario& s) {
   if (a.image_margin) o.image_margin_px = *a.image_margin;
   if (a.min_depth) o.min_depth = *a.min_depth;
   if (a.decades) o.decades = *a.decades;
+  if (a.local_starts) o.local_starts = *a.local_starts;
+  if (a.global_fraction) o.global_fraction = *a.global_fraction;
+  if (a.local_xtol) o.local_xtol = *a.local_xtol;
   if (a.lyapunov) o.lyapunov = true;
   if (a.per_joint_kv) o.per_joint_kv = true;
   if (a.aggregate == "max") o.aggregate = uvs::TuneOptions::Aggregate::kMax;
@@ -317,11 +324,15 @@ int RunTune(const TuneArgs& a) {
       std::cerr << "uvs tune: " << line << "\n";
     }
   };
+  for (const uvs::Scenario& s : scenarios)
+    for (const std::string& w : uvs::TorqueLimitWarnings(o, s)) std::cerr << "uvs tune: warning: " << w << "\n";
   uvs::TuneResult result;
   uvs::Tune(o, scenarios, &result, [&](const uvs::TuneEvaluation& e) { log.Append(e); });
   if (tty) std::cerr << "\n";
   uvs::Scenario tuned = scenarios[0];
   tuned.gains = result.summary.best_gains;
+  // The convergence time reported is over the horizon: the file reproduces it.
+  if (o.horizon > 0) tuned.sim.duration = o.horizon;
   uvs::WriteFileAtomic(dir + "/tuned.toml", uvs::ScenarioToToml(tuned));
   uvs::WriteFileAtomic(dir + "/tune.json", uvs::TuneJson(result, scenarios, o).dump(2) + "\n");
   std::cout << result.summary.BriefReport() << " -> " << dir << "\n";
@@ -436,6 +447,9 @@ int main(int argc, char** argv) {
   tune->add_option("--decades", ta.decades, "search box: start +- this many decades");
   tune->add_option("--algorithm", ta.algorithm, "GLOBAL[,LOCAL], e.g. GN_CRS2_LM,LN_COBYLA or GN_ISRES,LN_BOBYQA");
   tune->add_option("--max-evals", ta.max_evals, "evaluations over both stages");
+  tune->add_option("--global-fraction", ta.global_fraction, "share of --max-evals for the global stage (default 0.6)");
+  tune->add_option("--local-xtol", ta.local_xtol, "decades: a local run ends when its steps are this small (default 1e-3)");
+  tune->add_option("--local-starts", ta.local_starts, "local runs at most (default 0: as many as the evaluations allow)");
   tune->add_option("--max-time", ta.max_time, "wall seconds");
   tune->add_option("--seed", ta.seed, "seed of the global stage and of the perturbations");
   tune->add_option("--threads", ta.threads, "parallel simulations per evaluation (default: all cores)");

@@ -1,5 +1,6 @@
 #include "io/csv_io.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -35,12 +36,13 @@ int CsvTable::Column(const std::string& name) const {
   return -1;
 }
 
-CsvTable ReadCsvFile(const std::string& path) {
+CsvTable ReadCsvFile(const std::string& path, const std::vector<std::string>& text_columns) {
   std::ifstream in(path);
   if (!in) throw InputError(path, 0, "", "a readable CSV file", "cannot open it");
   CsvTable t;
   std::string line;
   int lineno = 0;
+  std::vector<int> text_index;  // column of each text column, -1 when absent
   auto split = [](const std::string& s) {
     std::vector<std::string> f;
     std::stringstream ss(s);
@@ -54,13 +56,18 @@ CsvTable ReadCsvFile(const std::string& path) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (t.columns.empty()) {
       t.columns = split(line);
+      for (const std::string& name : text_columns) text_index.push_back(t.Column(name));
       continue;
     }
     if (line.empty()) continue;
     const std::vector<std::string> f = split(line);
     std::vector<double> row(f.size());
+    std::vector<std::string> text(text_index.size());
+    for (std::size_t k = 0; k < text_index.size(); ++k)
+      if (text_index[k] >= 0 && text_index[k] < static_cast<int>(f.size())) text[k] = f[text_index[k]];
     for (std::size_t i = 0; i < f.size(); ++i) {
-      if (f[i].empty()) {
+      const bool is_text = std::find(text_index.begin(), text_index.end(), static_cast<int>(i)) != text_index.end();
+      if (f[i].empty() || is_text) {
         row[i] = std::numeric_limits<double>::quiet_NaN();
         continue;
       }
@@ -71,6 +78,7 @@ CsvTable ReadCsvFile(const std::string& path) {
                          '"' + f[i] + '"');
     }
     t.rows.push_back(std::move(row));
+    t.text.push_back(std::move(text));
     t.lines.push_back(lineno);
   }
   return t;

@@ -11,13 +11,15 @@ std::string FormatCsv(const std::vector<std::string>& columns,
                       const std::vector<std::vector<double>>& rows);
 
 /// A CSV file read as numbers. Empty fields read as NaN. Throws InputError (file, line,
-/// column) on a field that is not a number.
+/// column) on a field that is not a number, except in `text_columns` (e.g. evaluations.csv's
+/// "stage"): those read as NaN in `rows` and keep their text in `text`.
 struct CsvTable {
   std::vector<std::string> columns;
   std::vector<std::vector<double>> rows;
+  std::vector<std::vector<std::string>> text;  ///< per row, the text columns' fields, in text_columns order
   std::vector<int> lines;  ///< the file line of each row (1-based)
   int Column(const std::string& name) const;  ///< -1 when absent
 };
-CsvTable ReadCsvFile(const std::string& path);
+CsvTable ReadCsvFile(const std::string& path, const std::vector<std::string>& text_columns = {});
 
 }  // namespace uvs

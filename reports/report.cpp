@@ -70,7 +70,7 @@ Run LoadRun(const std::string& dir) {
   if (exists("identification.json")) r.identification = ReadJson(dir + "/identification.json");
   if (exists("residuals.csv")) r.residuals = ReadCsvFile(dir + "/residuals.csv");
   if (exists("tune.json")) r.tune = ReadJson(dir + "/tune.json");
-  if (exists("evaluations.csv")) r.evaluations = ReadCsvFile(dir + "/evaluations.csv");
+  if (exists("evaluations.csv")) r.evaluations = ReadCsvFile(dir + "/evaluations.csv", {"stage"});
   if (!r.has_sim && r.identification.is_null() && r.tune.is_null() && r.verify.is_null())
     throw InputError(dir, 0, "", "summary.json, verify.json, identification.json or tune.json", "none of them");
   std::string name = r.has_scenario ? r.scenario.name : fs::path(dir).filename().string();
@@ -195,6 +195,8 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
                                   r.identification.value("message", ""));
     if (!r.tune.is_null() && r.tune.value("status", "") != "success")
       summary->warnings.push_back(r.label + ": tuning " + r.tune.value("status", "") + " — " + r.tune.value("message", ""));
+    if (!r.tune.is_null() && r.tune.contains("warnings"))
+      for (const auto& w : r.tune["warnings"]) summary->warnings.push_back(r.label + ": tuning — " + w.get<std::string>());
   }
 
   // ---- Figures from the trajectories (runs overlaid).
@@ -471,6 +473,26 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
     if (!r.tune.is_null()) {
       html << "<p>Tuning: " << HtmlEscape(r.tune.value("message", "")) << "</p>\n";
       md << "Tuning: " << r.tune.value("message", "") << "\n\n";
+      // Start and tuned gains side by side; a per-joint Kv as its list.
+      auto text = [](const nlohmann::json& v) {
+        if (!v.is_array()) return Num(v);
+        std::string s;
+        for (const auto& e : v) s += (s.empty() ? "" : ", ") + (e.is_array() ? "[" + Num(e[0]) + ", ...]" : Num(e));
+        return "[" + s + "]";
+      };
+      html << "<table><tr><th>gain</th><th>start</th><th>tuned</th></tr>";
+      md << "| gain | start | tuned |\n|---|---|---|\n";
+      const nlohmann::json& g0 = r.tune["start"]["gains"];
+      const nlohmann::json& g1 = r.tune["best"]["gains"];
+      for (const char* k : {"Kp", "Kv", "K1", "K2"}) {
+        if (!g0.contains(k) || !g1.contains(k)) continue;
+        html << "<tr><td>" << k << "</td><td>" << text(g0[k]) << "</td><td>" << text(g1[k]) << "</td></tr>";
+        md << "| " << k << " | " << text(g0[k]) << " | " << text(g1[k]) << " |\n";
+      }
+      html << "<tr><td>convergence time (s)</td><td>" << text(r.tune["start"]["convergence_time_s"]) << "</td><td>"
+           << text(r.tune["best"]["convergence_time_s"]) << "</td></tr></table>\n";
+      md << "| convergence time (s) | " << text(r.tune["start"]["convergence_time_s"]) << " | "
+         << text(r.tune["best"]["convergence_time_s"]) << " |\n\n";
     }
   }
   html << "<h2>Figures</h2>\n";

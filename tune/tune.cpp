@@ -6,6 +6,7 @@
 #include <exception>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <thread>
@@ -13,6 +14,7 @@
 #include <nlopt.hpp>
 
 #include "core/format.hpp"
+#include "core/robot.hpp"
 #include "sim/simulate.hpp"
 #include "verify/lyapunov.hpp"
 
@@ -25,6 +27,16 @@ constexpr double kViolationTol = 1e-6;
 using Clock = std::chrono::steady_clock;
 
 std::string Fmt(double v, int prec = 4) { return FormatSig(v, prec); }
+
+// Kv as a scalar when it is one (c I), else its diagonal "[a, b, c]".
+std::string KvText(const MatrixNd& Kv, int prec) {
+  const int n = static_cast<int>(Kv.rows());
+  if (n == 0) return "-";
+  if ((Kv - Kv(0, 0) * MatrixNd::Identity(n, n)).cwiseAbs().maxCoeff() <= 0.0) return Fmt(Kv(0, 0), prec);
+  std::string s = "[";
+  for (int j = 0; j < n; ++j) s += (j ? ", " : "") + Fmt(Kv(j, j), prec);
+  return s + "]";
+}
 
 // Which gains are free, in the order of x.
 struct Layout {
@@ -266,7 +278,7 @@ void Tuner::Report() {
   std::ostringstream os;
   os << "eval " << done << "/" << o_.max_evals << ", " << Fmt(done / std::max(el, 1e-9), 3) << "/s, best "
      << Fmt(b.objective) << (b.feasible ? " s" : " (infeasible)") << " at Kp " << Fmt(g.Kp(0, 0), 3) << " Kv "
-     << Fmt(g.Kv(0, 0), 3) << " K1 " << Fmt(g.K1, 3) << " K2 " << Fmt(g.K2, 3) << ", ~"
+     << KvText(g.Kv, 3) << " K1 " << Fmt(g.K1, 3) << " K2 " << Fmt(g.K2, 3) << ", ~"
      << Fmt(el / std::max(done, 1) * std::max(0, o_.max_evals - done), 3) << " s left";
   o_.progress(os.str());
 }
@@ -342,26 +354,57 @@ void Tuner::Run() {
     }
     if (abort_) std::rethrow_exception(abort_);
   }
-  const int used = static_cast<int>(res_->evaluations.size());
-  if (local != "none" && o_.max_evals - used > 1 && d > 0 && (o_.max_time <= 0 || remaining_time() > 0)) {
+  // Local stage, multi-start: each run from the best evaluated point that no earlier local run
+  // started or ended near (max norm, decades).
+  const bool explicit_constraints = local == "LN_COBYLA" && limits;
+  std::vector<std::vector<double>> visited;  // local starts and ends
+  auto far_from_visited = [&](const std::vector<double>& x) {
+    for (const std::vector<double>& v : visited) {
+      double dist = 0;
+      for (int i = 0; i < d; ++i) dist = std::max(dist, std::abs(x[i] - v[i]));
+      if (dist <= o_.restart_distance) return false;
+    }
+    return true;
+  };
+  auto next_start = [&]() -> std::optional<std::vector<double>> {
+    if (visited.empty()) return res_->evaluations[best_index_].x;
+    std::vector<const TuneEvaluation*> ranked;
+    for (const TuneEvaluation& e : res_->evaluations) ranked.push_back(&e);
+    std::stable_sort(ranked.begin(), ranked.end(), [](const TuneEvaluation* a, const TuneEvaluation* b) {
+      if (a->feasible != b->feasible) return a->feasible;
+      return a->objective < b->objective;
+    });
+    for (const TuneEvaluation* e : ranked)
+      if (far_from_visited(e->x)) return e->x;
+    return std::nullopt;
+  };
+  while (local != "none" && d > 0 && (o_.local_starts == 0 || sum.local_runs < o_.local_starts)) {
+    const int left = o_.max_evals - static_cast<int>(res_->evaluations.size());
+    if (left <= 1 || (o_.max_time > 0 && remaining_time() <= 0)) break;
+    const std::optional<std::vector<double>> start_x = next_start();
+    if (!start_x) break;
+    ++sum.local_runs;
     nlopt::opt opt(local.c_str(), d);
     opt.set_lower_bounds(lb);
     opt.set_upper_bounds(ub);
-    const bool explicit_constraints = local == "LN_COBYLA" && limits;
-    Ctx ctx{this, "local", explicit_constraints};
+    Ctx ctx{this, sum.local_runs == 1 ? std::string("local") : "local" + std::to_string(sum.local_runs),
+            explicit_constraints};
     opt.set_min_objective(objective, &ctx);
     if (explicit_constraints) opt.add_inequality_constraint(constraint, &ctx, 1e-6);
-    opt.set_maxeval(o_.max_evals - used);
-    opt.set_xtol_abs(1e-3);  // a thousandth of a decade
+    opt.set_maxeval(left);
+    opt.set_xtol_abs(o_.local_xtol);
     opt.set_initial_step(std::vector<double>(d, 0.25));
     if (o_.max_time > 0) opt.set_maxtime(std::max(1e-3, remaining_time()));
-    std::vector<double> x = res_->evaluations[best_index_].x;
+    std::vector<double> x = *start_x;
+    visited.push_back(x);
     double f;
     try {
       opt.optimize(x, f);
     } catch (const std::exception&) {
+      // roundoff or forced stops end this run; its best point stays
     }
     if (abort_) std::rethrow_exception(abort_);
+    visited.push_back(x);
   }
 
   const TuneEvaluation& best = res_->evaluations[best_index_];
@@ -403,6 +446,9 @@ bool TuneOptions::IsValid(std::string* why) const {
   if (max_evals < 1) return fail("max_evals must be >= 1");
   if (!(decades > 0)) return fail("decades must be > 0");
   if (!(global_fraction >= 0 && global_fraction <= 1)) return fail("global_fraction must be in [0, 1]");
+  if (local_starts < 0) return fail("local_starts must be >= 0");
+  if (!(restart_distance >= 0)) return fail("restart_distance must be >= 0");
+  if (!(local_xtol > 0)) return fail("local_xtol must be > 0");
   for (double t : torque_limit)
     if (!(t > 0)) return fail("torque limits must be > 0");
   for (double v : velocity_limit)
@@ -432,9 +478,10 @@ const char* ToString(TuneStatus s) {
 std::string TuneSummary::BriefReport() const {
   std::ostringstream os;
   os.precision(4);
-  os << ToString(status) << ": " << message << "; Kp " << best_gains.Kp(0, 0) << " Kv " << best_gains.Kv(0, 0)
+  os << ToString(status) << ": " << message << "; Kp " << best_gains.Kp(0, 0) << " Kv " << KvText(best_gains.Kv, 4)
      << " K1 " << best_gains.K1 << " K2 " << best_gains.K2 << "; " << evaluations << " evaluations ("
-     << replayed << " replayed), " << wall_time_s << " s";
+     << replayed << " replayed, " << local_runs << " local runs), " << wall_time_s << " s";
+
   return os.str();
 }
 
@@ -455,6 +502,24 @@ Gains GainsAt(const TuneOptions& o, const Gains& start, int n, const std::vector
   return g;
 }
 
+std::vector<std::string> TorqueLimitWarnings(const TuneOptions& o, const Scenario& s) {
+  std::vector<std::string> w;
+  if (o.torque_limit.empty()) return w;
+  const int n = s.robot.n();
+  const VectorNd q_d = s.task.desired_q;
+  const VectorNd G = EvaluateDynamics(s.robot, q_d, VectorNd::Zero(n)).G;
+  for (int j = 0; j < n; ++j) {
+    const double limit = o.torque_limit[o.torque_limit.size() == 1 ? 0 : j];
+    if (std::abs(G(j)) > limit * (1 + kViolationTol))
+      w.push_back(s.name + ": the torque limit of joint " + std::to_string(j + 1) + " (" + Fmt(limit) +
+                  " N m) is below the torque that holds the target, |G_" + std::to_string(j + 1) +
+                  "(desired_q)| = " + Fmt(std::abs(G(j))) +
+                  " N m: runs that settle within the horizon break it, so the search favours gains "
+                  "that have not settled when the horizon ends");
+  }
+  return w;
+}
+
 void Tune(const TuneOptions& options, const std::vector<Scenario>& scenarios, TuneResult* result,
           const std::function<void(const TuneEvaluation&)>& on_evaluation) {
   std::string why;
@@ -463,6 +528,8 @@ void Tune(const TuneOptions& options, const std::vector<Scenario>& scenarios, Tu
   *result = TuneResult{};
   Tuner t(options, scenarios, result, on_evaluation);
   t.Run();
+  for (const Scenario& s : scenarios)
+    for (std::string& w : TorqueLimitWarnings(options, s)) result->summary.warnings.push_back(std::move(w));
 }
 
 }  // namespace uvs

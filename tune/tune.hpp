@@ -9,6 +9,12 @@
 // stage it gets a graded penalty (horizon x (2 + log10(1 + error/band)) + horizon x violation)
 // so that a derivative-free search still sees a slope; in the local stage COBYLA gets the
 // limits as explicit constraints (BOBYQA, without constraints, gets the penalty).
+//
+// The local stage is multi-start: when a local run ends (its step fell below xtol) with
+// evaluations left, another starts from the best evaluated point not within `restart_distance`
+// decades of an earlier local start or end, until the budget, the time or the candidates run out.
+// Local optima are common here (per-joint Kv on thesis-sim2 ends 4-7.5 s apart between seeds
+// from a single start).
 #pragma once
 
 #include <functional>
@@ -40,6 +46,9 @@ struct TuneOptions {
   std::string local_algorithm = "";     ///< LN_COBYLA (default with limits) | LN_BOBYQA (default otherwise) | none
   int max_evals = 200;                  ///< over both stages
   double global_fraction = 0.6;         ///< share of max_evals for the global stage
+  int local_starts = 0;                 ///< local runs at most (0: as many as the budget allows)
+  double restart_distance = 0.3;        ///< decades (max norm) between local starts and ends
+  double local_xtol = 1e-3;             ///< decades: a local run ends when its steps are this small
   double max_time = 0.0;                ///< s of wall time, 0: none
   unsigned seed = 1;
   int threads = 0;                      ///< 0: all cores
@@ -52,7 +61,7 @@ struct TuneOptions {
 /// One evaluation: the point, its objective and what it measured.
 struct TuneEvaluation {
   int index = 0;
-  std::string stage;             ///< "start" | "global" | "local"
+  std::string stage;             ///< "start" | "global" | "local" (the first local run) | "local2", ...
   std::vector<double> x;         ///< log10 of the free gains
   double objective = 0.0;        ///< aggregated convergence time, or the penalty
   double plain_objective = 0.0;  ///< the same without the violation term (COBYLA's objective)
@@ -76,6 +85,8 @@ struct TuneSummary {
   std::vector<double> start_times, best_times;  ///< per run (NaN: not converged)
   std::map<std::string, double> margins;         ///< per limit: 1 - used / allowed, at the best point
   int evaluations = 0, replayed = 0;
+  int local_runs = 0;                            ///< local-stage starts made
+  std::vector<std::string> warnings;             ///< e.g. a torque limit below the holding torque
   std::string algorithm;
   unsigned seed = 1;
   double wall_time_s = 0.0;
@@ -91,6 +102,11 @@ struct TuneResult {
 /// called after every evaluation (to append it to evaluations.csv as it finishes).
 void Tune(const TuneOptions& options, const std::vector<Scenario>& scenarios, TuneResult* result,
           const std::function<void(const TuneEvaluation&)>& on_evaluation = {});
+
+/// Warnings about limits no gains can honour for long: a torque limit below the torque that
+/// holds scenario s at its target, |G_j(desired_q)| (spec §2; a converged run needs it for the
+/// rest of the horizon, so only runs that have not settled stay inside such a limit).
+std::vector<std::string> TorqueLimitWarnings(const TuneOptions& options, const Scenario& s);
 
 /// The gains at a point x of the search (log10 values of the free gains).
 Gains GainsAt(const TuneOptions& options, const Gains& start, int n, const std::vector<double>& x);

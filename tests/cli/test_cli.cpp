@@ -7,6 +7,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "tests/common/random_scenarios.hpp"
 
@@ -294,7 +295,7 @@ TEST(CliVerify, FailingCheckExitsOneAndTrajectoryIsReadBack) {
 namespace {
 
 const char* kFastTask = "--preset thesis-sim2 --set 'task.desired_q=[1.52, 0.0, 0.25]' --set sim.duration=10 "
-                        "--set sim.converged_px=2 --seed 3 --max-evals 40 --torque-limit 3,34,3";
+                        "--set sim.converged_px=2 --seed 3 --max-evals 40 --torque-limit 3,34,3 --horizon 6";
 
 std::string BestOf(const std::string& json) {
   const auto b = json.find("\"best\"");
@@ -312,8 +313,12 @@ TEST(CliTune, WritesItsFilesAndResumesAKilledRun) {
     EXPECT_NE(ja.find(key), std::string::npos) << key;
   const std::string ev = Slurp(dir + "/a/evaluations.csv");
   EXPECT_EQ(ev.rfind("index,stage,x1,x2,x3,x4,objective,plain_objective,violation,feasible,time_1,wall_s\n", 0), 0u);
-  // tuned.toml runs as a scenario and reproduces the reported convergence time.
+  // tuned.toml runs as a scenario over the horizon and reproduces the reported convergence time.
   ASSERT_EQ(Uvs("simulate " + dir + "/a/tuned.toml -o " + dir + "/check").code, 0);
+  const nlohmann::json tuned = nlohmann::json::parse(Slurp(dir + "/a/tune.json"));
+  const nlohmann::json check = nlohmann::json::parse(Slurp(dir + "/check/summary.json"));
+  EXPECT_EQ(check["t_final"].get<double>(), 6.0);
+  EXPECT_EQ(check["convergence_time_s"].get<double>(), tuned["best"]["convergence_time_s"][0].get<double>());
   // Killed part-way, then resumed: the same end.
   std::system(("timeout -s KILL 0.25 " + std::string(UVS_EXE) + " tune " + kFastTask + " -o " + dir +
                "/b >/dev/null 2>&1").c_str());

@@ -14,9 +14,11 @@
 #include "io/scenario_io.hpp"
 #include "io/identify_output.hpp"
 #include "io/sim_output.hpp"
+#include "io/tune_io.hpp"
 #include "io/verify_output.hpp"
 #include "reports/report.hpp"
 #include "sim/simulate.hpp"
+#include "tune/tune.hpp"
 #include "verify/verify.hpp"
 
 namespace uvs {
@@ -160,6 +162,34 @@ TEST(ReportText, IdentificationShowsResidualsAndTheTruth) {
   const std::string html = Slurp(root + "/report/index.html");
   EXPECT_NE(html.find("<td class=\"l\">au</td><td>800</td>"), std::string::npos);
   EXPECT_NE(html.find("<th>true</th>"), std::string::npos);
+}
+
+// A tuning folder as the CLI writes it: the page lists its warnings first, the start and tuned
+// gains (per-joint Kv as a list) and draws the objective.
+TEST(ReportText, TuningShowsGainsWarningsAndTheObjective) {
+  const std::string root = TempDir();
+  const Scenario s = LoadScenarioPreset("thesis-sim2", {"task.desired_q=[1.52, 0.0, 0.25]", "sim.duration=6",
+                                                        "sim.converged_px=2"});
+  TuneOptions o;
+  o.max_evals = 12;
+  o.per_joint_kv = true;
+  o.torque_limit = {3.0, 20.0, 3.0};  // below joint 2's holding torque: a warning
+  fs::create_directories(root + "/tune");
+  EvaluationLog log(root + "/tune/evaluations.csv", {"x1", "x2", "x3", "x4", "x5", "x6"}, 1);
+  TuneResult r;
+  Tune(o, {s}, &r, [&](const TuneEvaluation& e) { log.Append(e); });
+  ASSERT_FALSE(r.summary.warnings.empty());
+  std::ofstream(root + "/tune/tune.json") << TuneJson(r, {s}, o).dump(2);
+  ReportSummary rs;
+  MakeReport(ReportOptions{}, {root + "/tune"}, root + "/report", &rs);
+  ASSERT_EQ(rs.status, ReportStatus::kSuccess) << rs.message;
+  bool warned = false;
+  for (const std::string& w : rs.warnings) warned = warned || w.find("holds the target") != std::string::npos;
+  EXPECT_TRUE(warned);
+  EXPECT_TRUE(fs::exists(root + "/report/figures/tune_objective_0.svg"));
+  const std::string md = Slurp(root + "/report/summary.md");
+  EXPECT_NE(md.find("| Kv | 1 | ["), std::string::npos) << md;  // the start, 1 I, is a number
+  EXPECT_NE(md.find("| convergence time (s) |"), std::string::npos) << md;
 }
 
 TEST_F(Report, HeadlessChromiumRendersIt) {

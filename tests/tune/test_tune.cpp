@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/robot.hpp"
 #include "io/scenario_io.hpp"
 #include "sim/simulate.hpp"
 #include "tune/tune.hpp"
@@ -24,6 +25,27 @@ SimulationSummary Resimulate(Scenario s, const Gains& g) {
   SimulationResult r;
   Simulate(SimulationOptions{}, s, &r);
   return r.summary;
+}
+
+// Tunes until `cut` evaluations are logged (the sink then throws, as a killed process stops),
+// then resumes from the logged rows (evaluations.csv's content) into *resumed.
+void ResumeAfter(std::size_t cut, const TuneOptions& o, const Scenario& s, TuneResult* resumed) {
+  std::vector<std::vector<double>> logged;
+  TuneResult first;
+  try {
+    Tune(o, {s}, &first, [&](const TuneEvaluation& e) {
+      std::vector<double> row = e.x;
+      row.insert(row.end(), {e.objective, e.plain_objective, e.violation, e.feasible ? 1.0 : 0.0});
+      row.insert(row.end(), e.times.begin(), e.times.end());
+      logged.push_back(row);
+      if (logged.size() == cut) throw std::runtime_error("interrupted");
+    });
+    FAIL() << "not interrupted";
+  } catch (const std::runtime_error&) {
+  }
+  TuneOptions again = o;
+  again.replay = logged;
+  Tune(again, {s}, resumed);
 }
 
 TuneOptions Small(int evals = 60) {
@@ -80,29 +102,107 @@ TEST(Tune, SameSeedSameResultAndResumeEndsWhereAnUninterruptedRunEnds) {
   for (std::size_t k = 0; k < full.evaluations.size(); ++k) EXPECT_EQ(full.evaluations[k].x, again.evaluations[k].x);
   // Interrupted after 17 evaluations (the sink throws, as a killed process stops), then resumed
   // from what it had logged.
-  std::vector<std::vector<double>> logged;
-  TuneResult cut;
-  try {
-    Tune(o, {s}, &cut, [&](const TuneEvaluation& e) {
-      std::vector<double> row = e.x;
-      row.insert(row.end(), {e.objective, e.plain_objective, e.violation, e.feasible ? 1.0 : 0.0});
-      row.insert(row.end(), e.times.begin(), e.times.end());
-      logged.push_back(row);
-      if (logged.size() == 17) throw std::runtime_error("interrupted");
-    });
-    FAIL() << "not interrupted";
-  } catch (const std::runtime_error&) {
-  }
-  TuneOptions resume = o;
-  resume.replay = logged;
   TuneResult resumed;
-  Tune(resume, {s}, &resumed);
+  ResumeAfter(17, o, s, &resumed);
   // At least the 17 logged ones are replayed (NLopt may ask for a point twice; the cache answers
   // every repeat), and the run follows the same path to the same end.
   EXPECT_GE(resumed.summary.replayed, 17);
   EXPECT_EQ(resumed.summary.best_objective, full.summary.best_objective);
   ASSERT_EQ(resumed.summary.evaluations, full.summary.evaluations);
   for (std::size_t k = 0; k < full.evaluations.size(); ++k) EXPECT_EQ(resumed.evaluations[k].x, full.evaluations[k].x);
+}
+
+// The local stage restarts from points away from earlier local starts and ends; the first local
+// run follows the same path with or without restarts, so restarts can only improve the best.
+TEST(Tune, LocalRestartsUseTheBudgetAndNeverEndWorse) {
+  const Scenario s = Fast();
+  TuneOptions one = Small(200);
+  one.torque_limit = {3.0, 34.0, 3.0};
+  one.local_starts = 1;
+  TuneOptions many = one;
+  many.local_starts = 0;
+  TuneResult a, b;
+  Tune(one, {s}, &a);
+  Tune(many, {s}, &b);
+  EXPECT_EQ(a.summary.local_runs, 1);
+  ASSERT_GE(b.summary.local_runs, 2) << "the first local run used the whole budget: no restart was tested";
+  EXPECT_EQ(b.summary.evaluations, many.max_evals);
+  EXPECT_LE(b.summary.best_objective, a.summary.best_objective);
+  // The runs' starts are the first evaluation of each local stage: pairwise restart_distance apart.
+  std::vector<std::vector<double>> starts;
+  for (std::size_t k = 0; k < b.evaluations.size(); ++k)
+    if (b.evaluations[k].stage.rfind("local", 0) == 0 && (k == 0 || b.evaluations[k - 1].stage != b.evaluations[k].stage))
+      starts.push_back(b.evaluations[k].x);
+  ASSERT_EQ(static_cast<int>(starts.size()), b.summary.local_runs);
+  for (std::size_t i = 0; i < starts.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j) {
+      double dist = 0;
+      for (std::size_t k = 0; k < starts[i].size(); ++k) dist = std::max(dist, std::abs(starts[i][k] - starts[j][k]));
+      EXPECT_GT(dist, many.restart_distance) << "local starts " << j << " and " << i;
+    }
+  // Interrupted a few evaluations into the second local run, resumed: the same path.
+  std::size_t cut = 0;
+  while (b.evaluations[cut].stage != "local2") ++cut;
+  TuneResult resumed;
+  ResumeAfter(cut + 3, many, s, &resumed);
+  ASSERT_EQ(resumed.evaluations.size(), b.evaluations.size());
+  for (std::size_t k = 0; k < b.evaluations.size(); ++k) EXPECT_EQ(resumed.evaluations[k].x, b.evaluations[k].x);
+  EXPECT_EQ(resumed.summary.local_runs, b.summary.local_runs);
+  EXPECT_EQ(resumed.summary.best_objective, b.summary.best_objective);
+}
+
+// A torque limit below |G_j(desired_q)| cannot hold the target: said before and after the run.
+// thesis-sim2's 80 s thesis-gains peak on joint 3 (2.590 N m) is such a limit (the run has not
+// settled at 80 s); the peak of the same run taken to rest is not.
+TEST(Tune, WarnsOfATorqueLimitBelowTheHoldingTorque) {
+  const Scenario s = LoadScenarioPreset("thesis-sim2");
+  TuneOptions o;
+  o.torque_limit = {1.9655, 34.7467, 2.5898};
+  const std::vector<std::string> w = TorqueLimitWarnings(o, s);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("joint 3"), std::string::npos) << w[0];
+  EXPECT_NE(w[0].find("2.695"), std::string::npos) << w[0];
+  o.torque_limit = {1.9655, 34.7469, 2.69532};
+  EXPECT_TRUE(TorqueLimitWarnings(o, s).empty());
+  TuneOptions small = Small(4);
+  small.torque_limit = {3.0, 20.0, 3.0};  // joint 2 holds ~32 N m at Fast()'s target
+  TuneResult r;
+  Tune(small, {Fast()}, &r);
+  ASSERT_EQ(r.summary.warnings.size(), 1u);
+  EXPECT_NE(r.summary.warnings[0].find("joint 2"), std::string::npos) << r.summary.warnings[0];
+}
+
+// Issue 6's goal, at a reduced budget (the benchmark has the full one): thesis-sim2 over 80 s,
+// the torque limit = the thesis-gains run's per-joint peak |tau_j| over its whole motion, which
+// ends holding the target: max(peak over 80 s, |G(desired_q)|) (over 80 s the run has not
+// settled and its joint-3 peak, 2.590 N m, is below the 2.695 N m that holds the target; the
+// same run over 1000 s peaks at that value). Per-joint Kv. Tuned >= 3x faster, confirmed by
+// re-simulation inside the limit.
+TEST(Tune, ThreeTimesFasterOnThesisSim2UnderTheThesisGainsPeakTorques) {
+  const Scenario s = LoadScenarioPreset("thesis-sim2");
+  SimulationResult thesis, rest;
+  Simulate(SimulationOptions{}, s, &thesis);
+  Simulate(SimulationOptions{}, LoadScenarioPreset("thesis-sim2", {"sim.duration=1000"}), &rest);
+  const VectorNd hold = EvaluateDynamics(s.robot, s.task.desired_q, VectorNd::Zero(3)).G.cwiseAbs();
+  const VectorNd peak = thesis.summary.max_abs_tau.cwiseMax(hold);
+  // A run to rest approaches the holding torque from below: agreement to its 1e-4 px remaining error.
+  ASSERT_LT(rest.summary.final_error_px, 1e-3);
+  for (int j = 0; j < 3; ++j) EXPECT_NEAR(rest.summary.max_abs_tau(j), peak(j), 1e-5 * peak(j)) << "joint " << j;
+  TuneOptions o;
+  o.horizon = 80;
+  o.per_joint_kv = true;
+  o.max_evals = 200;
+  o.torque_limit.assign(peak.data(), peak.data() + peak.size());
+  TuneResult r;
+  Tune(o, {s}, &r);
+  ASSERT_EQ(r.summary.status, TuneStatus::kSuccess) << r.summary.message;
+  EXPECT_TRUE(r.summary.warnings.empty());
+  EXPECT_GE(r.summary.start_objective / r.summary.best_objective, 3.0)
+      << r.summary.start_objective << " s -> " << r.summary.best_objective << " s";
+  const SimulationSummary again = Resimulate(s, r.summary.best_gains);
+  ASSERT_TRUE(again.convergence_time_s);
+  EXPECT_DOUBLE_EQ(*again.convergence_time_s, r.summary.best_times[0]);
+  for (int j = 0; j < 3; ++j) EXPECT_LE(again.max_abs_tau(j), o.torque_limit[j] * (1 + 1e-6)) << "joint " << j;
 }
 
 TEST(Tune, InfeasibleLimitsEndWithAClearReport) {
