@@ -1,6 +1,7 @@
 // Eigen vectors and matrices as JSON arrays (rows of arrays); non-finite values as null.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Core>
@@ -20,6 +21,23 @@ template <class Derived> nlohmann::json JsonRows(const Eigen::MatrixBase<Derived
   nlohmann::json a = nlohmann::json::array();
   for (int r = 0; r < M.rows(); ++r) a.push_back(JsonArray(M.row(r)));
   return a;
+}
+
+/// A gain matrix as a scenario file would say it: a number when it is c I, its diagonal when it
+/// is diagonal, else its rows.
+template <class Derived> nlohmann::json GainMatrixJson(const Eigen::MatrixBase<Derived>& M) {
+  const Eigen::Index n = M.rows();
+  if (n == 0) return nlohmann::json();
+  double off_identity = 0, off_diagonal = 0;
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < M.cols(); ++j) {
+      const double v = M(i, j);
+      off_identity = std::max(off_identity, std::abs(v - (i == j ? double(M(0, 0)) : 0.0)));
+      if (i != j) off_diagonal = std::max(off_diagonal, std::abs(v));
+    }
+  if (off_identity == 0.0) return JsonNumber(M(0, 0));
+  if (off_diagonal == 0.0) return JsonArray(M.diagonal());
+  return JsonRows(M);
 }
 
 }  // namespace uvs

@@ -20,25 +20,6 @@ std::string Num(double v) {
 }
 
 
-// A gain matrix as the scenario file would say it: a number when it is c I, the diagonal when it
-// is diagonal, else the rows.
-nlohmann::json GainMatrixJson(const Eigen::MatrixXd& M) {
-  const Eigen::Index n = M.rows();
-  const Eigen::MatrixXd D = M.diagonal().asDiagonal();
-  if ((M - M(0, 0) * Eigen::MatrixXd::Identity(n, n)).cwiseAbs().maxCoeff() == 0.0) return M(0, 0);
-  nlohmann::json a = nlohmann::json::array();
-  if ((M - D).cwiseAbs().maxCoeff() == 0.0) {
-    for (Eigen::Index j = 0; j < n; ++j) a.push_back(M(j, j));
-    return a;
-  }
-  for (Eigen::Index i = 0; i < n; ++i) {
-    nlohmann::json row = nlohmann::json::array();
-    for (Eigen::Index j = 0; j < M.cols(); ++j) row.push_back(M(i, j));
-    a.push_back(row);
-  }
-  return a;
-}
-
 nlohmann::json GainsJson(const Gains& g) {
   return {{"Kp", GainMatrixJson(g.Kp)}, {"Kv", GainMatrixJson(g.Kv)}, {"K1", g.K1}, {"K2", g.K2}};
 }

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/csv_io.hpp"
+#include "io/json_util.hpp"
 #include "io/errors.hpp"
 #include "io/output_dir.hpp"
 #include "io/scenario_io.hpp"
@@ -38,6 +39,14 @@ std::string Num(const nlohmann::json& v, int prec = 6) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*g", prec, v.get<double>());
   return buf;
+}
+
+// A number, or a (nested) array of numbers as "[a, b]" / "[[a, b], [c, d]]".
+std::string JsonText(const nlohmann::json& v) {
+  if (!v.is_array()) return Num(v);
+  std::string s;
+  for (const auto& e : v) s += (s.empty() ? "" : ", ") + JsonText(e);
+  return "[" + s + "]";
 }
 
 // One output folder, as its files say.
@@ -408,9 +417,9 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
       const Scenario& s = r.scenario;
       html << "<p>" << HtmlEscape(s.description) << "</p>\n";
       if (!s.description.empty()) md << s.description << "\n\n";
-      char g[256];
-      std::snprintf(g, sizeof g, "Kp = %.6g, Kv = %.6g, K1 = %.6g, K2 = %.6g", s.gains.Kp(0, 0), s.gains.Kv(0, 0),
-                    s.gains.K1, s.gains.K2);
+      const std::string g = "Kp = " + JsonText(GainMatrixJson(s.gains.Kp)) + ", Kv = " +
+                            JsonText(GainMatrixJson(s.gains.Kv)) + ", K1 = " + Num(s.gains.K1) +
+                            ", K2 = " + Num(s.gains.K2);
       html << "<p>Gains: " << g << "; mode " << (s.sim.mode == SimMode::kContinuous ? "continuous" : "sampled")
            << ", band " << s.sim.converged_px << " px</p>\n";
       md << "Gains: " << g << "\n\n";
@@ -474,12 +483,7 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
       html << "<p>Tuning: " << HtmlEscape(r.tune.value("message", "")) << "</p>\n";
       md << "Tuning: " << r.tune.value("message", "") << "\n\n";
       // Start and tuned gains side by side; a per-joint Kv as its list.
-      auto text = [](const nlohmann::json& v) {
-        if (!v.is_array()) return Num(v);
-        std::string s;
-        for (const auto& e : v) s += (s.empty() ? "" : ", ") + (e.is_array() ? "[" + Num(e[0]) + ", ...]" : Num(e));
-        return "[" + s + "]";
-      };
+      const auto text = [](const nlohmann::json& v) { return JsonText(v); };
       html << "<table><tr><th>gain</th><th>start</th><th>tuned</th></tr>";
       md << "| gain | start | tuned |\n|---|---|---|\n";
       const nlohmann::json& g0 = r.tune["start"]["gains"];

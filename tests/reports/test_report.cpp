@@ -130,13 +130,16 @@ TEST(ReportText, ScriptInAScenarioNameIsEscaped) {
 TEST(ReportText, SeveralRunsAreOverlaid) {
   const std::string root = TempDir();
   const std::string a = MakeRun(root, "thesis", {"sim.duration=5"});
-  const std::string b = MakeRun(root, "faster", {"sim.duration=5", "gains.Kv=0.5"});
+  const std::string b = MakeRun(root, "faster", {"sim.duration=5", "gains.Kv=[0.5, 0.6, 0.7]"});
   ReportSummary s;
   MakeReport(ReportOptions{}, {a, b}, root + "/report", &s);
   ASSERT_EQ(s.status, ReportStatus::kSuccess);
   const std::string gp = Slurp(root + "/report/figures/image_errors.gp");
   EXPECT_NE(gp.find("image_errors_0.dat"), std::string::npos);
   EXPECT_NE(gp.find("image_errors_1.dat"), std::string::npos);
+  const std::string md = Slurp(root + "/report/summary.md");
+  EXPECT_NE(md.find("Gains: Kp = 4e-05, Kv = 1, K1 = 0.4"), std::string::npos) << md;
+  EXPECT_NE(md.find("Kv = [0.5, 0.6, 0.7]"), std::string::npos) << md;  // per joint, each shown
   EXPECT_THROW(MakeReport(ReportOptions{}, {root + "/nothing"}, root + "/r2", &s), InputError);
 }
 
