@@ -106,7 +106,7 @@ DynamicsTerms EvaluateDynamics(const RobotModel& model, const VectorNd& q, const
   out.H = data.H;
   out.G = data.G;
   out.C = CoriolisMatrix(data, dq);
-  out.Cdq = out.C * dq;
+  out.Cdq = CoriolisTimesVelocity(model, data, dq);
   return out;
 }
 

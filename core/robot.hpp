@@ -223,17 +223,44 @@ template <class S> MatN<S> MassMatrixRate(const RobotData<S>& data, const VecN<S
   return Hd;
 }
 
-/// C(q, qdot) qdot (N m) without forming C: Hdot qdot - 1/2 [qdot^T dH/dq_i qdot]_i.
-template <class S> VecN<S> CoriolisTimesVelocity(const RobotData<S>& data, const VecN<S>& dq) {
-  VecN<S> h = MassMatrixRate(data, dq) * dq;
-  for (int i = 0; i < data.n; ++i) h(i) -= S(0.5) * dq.dot(data.dH[i] * dq);
+/// C(q, qdot) qdot (N m, n-vector) without dH: the velocity-product terms of the Newton-Euler
+/// equations (spec §2), one forward pass with qddot = 0 and no gravity, then Jacobian transposes:
+///   C qdot = sum_i m_i Jv_i^T a_i + Jw_i^T (Iw_i alpha_i + w_i x Iw_i w_i),
+/// with w_i = w_{i-1} + z_i qdot_i, alpha_i = alpha_{i-1} + (w_{i-1} x z_i) qdot_i (= Jw_i' qdot),
+/// a_i the acceleration of c_i (= Jv_i' qdot), carried along the joint-axis points o_i (fixed in
+/// link i-1 and in link i). Equal to CoriolisMatrix(data, qdot) qdot; O(n^2) against the
+/// O(n^4) of the dH path. The armature adds nothing (constant inertia). Needs ComputeDynamics.
+template <class S>
+VecN<S> CoriolisTimesVelocity(const RobotModel& model, const RobotData<S>& data, const VecN<S>& dq) {
+  (void)model;
+  const int n = data.n;
+  VecN<S> h(n);
+  h.setZero();
+  Vec3<S> w = Vec3<S>::Zero(), alpha = Vec3<S>::Zero();  // of link i-1
+  Vec3<S> a_o = Vec3<S>::Zero();                          // acceleration of o_{i-1}
+  for (int i = 0; i < n; ++i) {
+    // o_i as a point of link i-1 (o_0 is on the fixed base).
+    if (i > 0) {
+      const Vec3<S> r = data.o[i] - data.o[i - 1];
+      a_o += alpha.cross(r) + w.cross(w.cross(r));
+    }
+    const Vec3<S> w_prev = w;
+    w += data.z[i] * dq(i);
+    alpha += w_prev.cross(data.z[i]) * dq(i);
+    const Vec3<S> rc = data.c[i] - data.o[i];
+    const Vec3<S> a_c = a_o + alpha.cross(rc) + w.cross(w.cross(rc));
+    const Vec3<S> f = S(model.links[i].mass) * a_c;
+    const Vec3<S> tau = data.Iw[i] * alpha + w.cross(data.Iw[i] * w);
+    h.noalias() += data.Jv[i].transpose() * f;
+    for (int j = 0; j <= i; ++j) h(j) += data.z[j].dot(tau);
+  }
   return h;
 }
 
 /// Convenience for double: everything at (q, qdot).
 struct DynamicsTerms {
-  MatrixNd H, C;
-  VectorNd G, Cdq;
+  MatrixNd H, C;   ///< C from the Christoffel symbols (CoriolisMatrix)
+  VectorNd G, Cdq; ///< Cdq by the Newton-Euler pass (CoriolisTimesVelocity); tests compare it with C dq
 };
 DynamicsTerms EvaluateDynamics(const RobotModel& model, const VectorNd& q, const VectorNd& dq);
 

@@ -146,8 +146,7 @@ void ClosedLoopRhs(const Plant& plant, const Controller& ctrl, const HeldTerms& 
   VecN<S> dq_adapt(n);
   ControlTerms(plant, ctrl, held, dq, theta_hat, ws, &W, &YtY_theta, &terms, &dq_adapt);
 
-  ComputeMassMatrixDerivatives(*plant.robot, &rd);
-  const VecN<S> Cdq = CoriolisTimesVelocity(rd, dq);
+  const VecN<S> Cdq = CoriolisTimesVelocity(*plant.robot, rd, dq);
   const Vec12<S> theta_rate =
       ThetaHatRate(ctrl.K1Adaptation(), ctrl.gains.K2, W, dq_adapt, YtY_theta);
   const VecN<S> ddq = rd.H.llt().solve(terms.tau - Cdq - rd.G);

@@ -1,5 +1,6 @@
 #include "sim/simulate.hpp"
 
+#include <array>
 #include <chrono>
 #include <cstdlib>
 #include <limits>
@@ -167,6 +168,13 @@ class Simulator {
 
   double ErrorPx(const double* x);  // max_i |xi_i - xi_d,i| under the true camera
   double Track(const double* x);    // updates the run's extremes; returns ErrorPx
+  // Updates max |tau_j| and |qdot_j| with state x; |tau| at x into *tau_abs.
+  void TrackJoints(const double* x, Eigen::VectorXd* tau_abs = nullptr);
+  // Joint peaks inside the last step (t_prev, t) from the dense output (see the definition),
+  // for steps whose start or end |tau| (f_start, f_end) is near a joint's running maximum.
+  bool NearJointPeak(const Eigen::VectorXd& tau_abs) const;
+  void RefineJointPeaks(void* cv, double t_prev, double t, const Eigen::VectorXd& f_start,
+                        const Eigen::VectorXd& f_end, N_Vector work);
   void ProcessInstants(double t, const double* x, bool first);
   void FormImageTerms(const Measurement& m);
   void Capture(double t, const double* x, double Q);
@@ -199,6 +207,7 @@ class Simulator {
   std::vector<RawRow> rows_;
   double max_error_ = 0.0;
   VectorNd max_abs_tau_, max_abs_dq_;
+  Eigen::VectorXd tau_abs_last_;    // |tau| at the last Track (the start of the next step)
   double min_depth_ = std::numeric_limits<double>::infinity();
   double min_margin_ = std::numeric_limits<double>::infinity();
 };
@@ -288,15 +297,57 @@ double Simulator::ErrorPx(const double* x) {
   return MaxPointError(im.xi - ctrl_.xi_d);
 }
 
-double Simulator::Track(const double* x) {
+void Simulator::TrackJoints(const double* x, Eigen::VectorXd* tau_abs) {
   const VectorNd tau = ClosedLoopOutputs(plant_, ctrl_, held_, x, &ws_).tau.cwiseAbs();
   const Eigen::Map<const Eigen::VectorXd> dq(x + n_, n_);
+  if (tau_abs) *tau_abs = tau;
   if (max_abs_tau_.size() == 0) {
     max_abs_tau_ = tau;
     max_abs_dq_ = dq.cwiseAbs();
+    return;
   }
   max_abs_tau_ = max_abs_tau_.cwiseMax(tau);
   max_abs_dq_ = max_abs_dq_.cwiseMax(dq.cwiseAbs());
+}
+
+// A limit on |tau_j| is checked against the run's peak, and the peak of a smooth torque usually
+// falls between step ends (there, sampled at step ends only, it read up to 2.5e-6 low on
+// thesis-sim2: more than the 1e-6 tune allows). So a step whose start or end is within
+// kPeakBand of a joint's running maximum gets a sample at its midpoint from the dense output,
+// and where the parabola through start, midpoint and end peaks inside the step, one more at its
+// vertex. The band catches a second, slightly higher peak between two lower step ends; steps
+// far from every maximum (most, once the motion settles away from its peaks) cost nothing.
+constexpr double kPeakBand = 1e-4;
+
+bool Simulator::NearJointPeak(const Eigen::VectorXd& tau_abs) const {
+  if (tau_abs.size() != n_ || max_abs_tau_.size() != n_) return true;
+  for (int j = 0; j < n_; ++j)
+    if (tau_abs(j) >= (1 - kPeakBand) * max_abs_tau_(j)) return true;
+  return false;
+}
+
+void Simulator::RefineJointPeaks(void* cv, double t_prev, double t, const Eigen::VectorXd& f_start,
+                                 const Eigen::VectorXd& f_end, N_Vector work) {
+  const double h = t - t_prev;
+  if (!(h > 0) || f_start.size() != n_ || f_end.size() != n_) return;
+  double* w = N_VGetArrayPointer(work);
+  Eigen::VectorXd f_mid;
+  Check(CVodeGetDky(cv, t_prev + 0.5 * h, 0, work), "CVodeGetDky");
+  TrackJoints(w, &f_mid);
+  for (int j = 0; j < n_; ++j) {
+    const double curvature = f_start(j) - 2 * f_mid(j) + f_end(j);
+    if (!(curvature < 0)) continue;
+    const double offset = 0.5 * (f_start(j) - f_end(j)) / curvature;  // in half steps from the midpoint
+    if (!(std::abs(offset) < 1)) continue;
+    const double vertex = f_mid(j) - 0.125 * (f_start(j) - f_end(j)) * (f_start(j) - f_end(j)) / curvature;
+    if (vertex < (1 - kPeakBand) * max_abs_tau_(j)) continue;  // not a candidate for the peak
+    Check(CVodeGetDky(cv, t_prev + 0.5 * h * (1 + offset), 0, work), "CVodeGetDky");
+    TrackJoints(w);
+  }
+}
+
+double Simulator::Track(const double* x) {
+  TrackJoints(x, &tau_abs_last_);
   const Image im = ProjectFeatures(sc_.robot, sc_.features, plant_.theta,
                                    Eigen::Map<const Eigen::VectorXd>(x, n_));
   const double e = MaxPointError(im.xi - ctrl_.xi_d);
@@ -562,7 +613,10 @@ void Simulator::Run(SimulationResult* result) {
         double tq;
         Check(CVodeGetQuad(cv, &tq, yQ.get()), "CVodeGetQuad");
         // Convergence bookkeeping and the run's extremes at every step end.
+        const Eigen::VectorXd tau_abs_start = tau_abs_last_;
         const double e = Track(yv);
+        if (NearJointPeak(tau_abs_start) || NearJointPeak(tau_abs_last_))
+          RefineJointPeaks(cv, t_prev, t, tau_abs_start, tau_abs_last_, ytmp.get());
         if ((e <= band) != inside) {
           const double tc = locate_crossing(t_prev, t, !inside);
           inside = !inside;

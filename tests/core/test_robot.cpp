@@ -101,7 +101,39 @@ TEST_P(RobotPresets, DynamicsMatchKdlAt200RandomConfigurations) {
     const KdlTerms kdl = KdlDynamics(m, q, dq);
     ASSERT_LT(RelErr(ours.H, kdl.H), kOracleRelTol) << "H at trial " << trial;
     ASSERT_LT(RelErr(ours.G, kdl.G), kOracleRelTol) << "G at trial " << trial;
-    ASSERT_LT(RelErr(ours.Cdq, kdl.Cdq), kOracleRelTol) << "C qdot at trial " << trial;
+    // Both of our paths to C qdot: the Newton-Euler pass and the Christoffel matrix.
+    ASSERT_LT(RelErr(ours.Cdq, kdl.Cdq), kOracleRelTol) << "C qdot (Newton-Euler) at trial " << trial;
+    ASSERT_LT(RelErr(VectorNd(ours.C * dq), kdl.Cdq), kOracleRelTol) << "C qdot (Christoffel) at trial " << trial;
+  }
+}
+
+// The Newton-Euler C qdot and the Christoffel C times qdot, with the armature and along Jets
+// (the simulator differentiates the former): the same to round-off.
+TEST_P(RobotPresets, CoriolisPathsAgreeWithArmatureAndJets) {
+  const RobotModel m = Preset(GetParam(), true);
+  const int n = m.n();
+  std::mt19937_64 rng(7);
+  for (int trial = 0; trial < 100; ++trial) {
+    const VectorNd q = RandomVector(rng, n, -M_PI, M_PI);
+    const VectorNd dq = RandomVector(rng, n, -3.0, 3.0);
+    const DynamicsTerms t = EvaluateDynamics(m, q, dq);
+    ASSERT_LT(RelErr(t.Cdq, VectorNd(t.C * dq)), kOracleRelTol) << "trial " << trial;
+    // Jets: the derivative of C qdot along a direction, against central differences.
+    using J = ceres::Jet<double, 1>;
+    const VectorNd dir = RandomVector(rng, n, -1.0, 1.0);
+    VecN<J> qj(n), dqj(n);
+    for (int i = 0; i < n; ++i) {
+      qj(i) = J(q(i), 0);
+      qj(i).v(0) = dir(i);
+      dqj(i) = J(dq(i));
+    }
+    RobotData<J> dj;
+    ComputeKinematics(m, qj, &dj);
+    ComputeDynamics(m, &dj);
+    const VecN<J> hj = CoriolisTimesVelocity(m, dj, dqj);
+    const VectorNd fd = (EvaluateDynamics(m, q + kFdStep * dir, dq).Cdq - EvaluateDynamics(m, q - kFdStep * dir, dq).Cdq) /
+                        (2 * kFdStep);
+    for (int i = 0; i < n; ++i) ASSERT_NEAR(hj(i).v(0), fd(i), kFdTol * (1 + fd.cwiseAbs().maxCoeff())) << "trial " << trial;
   }
 }
 

@@ -490,6 +490,31 @@ TEST(Simulate, ConvergenceTimeIsLocatedOnTheDenseOutput) {
   EXPECT_GT(std::abs(tc / 0.01 - std::round(tc / 0.01)), 1e-6);
 }
 
+// The run's peak |tau_j| (what torque limits are checked against) is the peak of the dense
+// output, not of the step ends: against the output sampled every 0.1 ms (whose own miss is
+// ~kappa (5e-5 s)^2 / 2, 1e-10 relative here), it is neither lower nor higher beyond 1e-9. The
+// gains are a tuned point of thesis-sim2 whose joint-2 peak falls between step ends (sampled
+// at step ends only it read 6.6e-7 low); the thesis gains' peaks are checked too.
+TEST(Simulate, PeakTorquesAreThoseOfTheDenseOutput) {
+  constexpr double kPeakRelTol = 1e-9;
+  for (const std::vector<std::string>& gains :
+       {std::vector<std::string>{"gains.Kp=2.5872690039921408e-05", "gains.Kv=[2.06900871359586, 0.0393335915008445, 0.547876805065915]",
+                                 "gains.K1=0.900666244771747", "gains.K2=0.0126491106406735"},
+        std::vector<std::string>{}}) {
+    std::vector<std::string> o = gains;
+    o.insert(o.end(), {"sim.duration=3", "sim.output_period=0.0001"});
+    const Scenario s = LoadScenarioPreset("thesis-sim2", o);
+    const SimulationResult r = RunSim(s);
+    for (int j = 0; j < 3; ++j) {
+      const int c = r.trajectory.Column("tau" + std::to_string(j + 1));
+      double dense = 0;
+      for (const std::vector<double>& row : r.trajectory.rows) dense = std::max(dense, std::abs(row[c]));
+      EXPECT_GE(r.summary.max_abs_tau(j), dense * (1 - kPeakRelTol)) << "joint " << j + 1 << (gains.empty() ? " (thesis)" : "");
+      EXPECT_LE(r.summary.max_abs_tau(j), dense * (1 + kPeakRelTol)) << "joint " << j + 1 << (gains.empty() ? " (thesis)" : "");
+    }
+  }
+}
+
 TEST(Simulate, FiniteDifferenceJacobianGivesTheSameTrajectory) {
   const Scenario s = LoadScenarioPreset("thesis-sim2", {"sim.duration=5"});
   SimulationOptions o;

@@ -119,6 +119,7 @@ TEST(Tune, LocalRestartsUseTheBudgetAndNeverEndWorse) {
   TuneOptions one = Small(200);
   one.torque_limit = {3.0, 34.0, 3.0};
   one.local_starts = 1;
+  one.local_xtol = 0.02;  // local runs that end well inside the budget, whatever path roundoff takes
   TuneOptions many = one;
   many.local_starts = 0;
   TuneResult a, b;
