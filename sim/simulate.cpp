@@ -169,12 +169,12 @@ class Simulator {
   double ErrorPx(const double* x);  // max_i |xi_i - xi_d,i| under the true camera
   double Track(const double* x);    // updates the run's extremes; returns ErrorPx
   // Updates max |tau_j| and |qdot_j| with state x; |tau| at x into *tau_abs.
-  void TrackJoints(const double* x, Eigen::VectorXd* tau_abs = nullptr);
+  void TrackJoints(const double* x, VectorNd* tau_abs = nullptr);
   // Joint peaks inside the last step (t_prev, t) from the dense output (see the definition),
   // for steps whose start or end |tau| (f_start, f_end) is near a joint's running maximum.
-  bool NearJointPeak(const Eigen::VectorXd& tau_abs) const;
-  void RefineJointPeaks(void* cv, double t_prev, double t, const Eigen::VectorXd& f_start,
-                        const Eigen::VectorXd& f_end, N_Vector work);
+  bool NearJointPeak(const VectorNd& tau_abs) const;
+  void RefineJointPeaks(void* cv, double t_prev, double t, const VectorNd& f_start,
+                        const VectorNd& f_end, N_Vector work);
   void ProcessInstants(double t, const double* x, bool first);
   void FormImageTerms(const Measurement& m);
   void Capture(double t, const double* x, double Q);
@@ -207,7 +207,7 @@ class Simulator {
   std::vector<RawRow> rows_;
   double max_error_ = 0.0;
   VectorNd max_abs_tau_, max_abs_dq_;
-  Eigen::VectorXd tau_abs_last_;    // |tau| at the last Track (the start of the next step)
+  VectorNd tau_abs_last_;           // |tau| at the last Track (the start of the next step)
   double min_depth_ = std::numeric_limits<double>::infinity();
   double min_margin_ = std::numeric_limits<double>::infinity();
 };
@@ -297,7 +297,7 @@ double Simulator::ErrorPx(const double* x) {
   return MaxPointError(im.xi - ctrl_.xi_d);
 }
 
-void Simulator::TrackJoints(const double* x, Eigen::VectorXd* tau_abs) {
+void Simulator::TrackJoints(const double* x, VectorNd* tau_abs) {
   const VectorNd tau = ClosedLoopOutputs(plant_, ctrl_, held_, x, &ws_).tau.cwiseAbs();
   const Eigen::Map<const Eigen::VectorXd> dq(x + n_, n_);
   if (tau_abs) *tau_abs = tau;
@@ -319,19 +319,19 @@ void Simulator::TrackJoints(const double* x, Eigen::VectorXd* tau_abs) {
 // far from every maximum (most, once the motion settles away from its peaks) cost nothing.
 constexpr double kPeakBand = 1e-4;
 
-bool Simulator::NearJointPeak(const Eigen::VectorXd& tau_abs) const {
+bool Simulator::NearJointPeak(const VectorNd& tau_abs) const {
   if (tau_abs.size() != n_ || max_abs_tau_.size() != n_) return true;
   for (int j = 0; j < n_; ++j)
     if (tau_abs(j) >= (1 - kPeakBand) * max_abs_tau_(j)) return true;
   return false;
 }
 
-void Simulator::RefineJointPeaks(void* cv, double t_prev, double t, const Eigen::VectorXd& f_start,
-                                 const Eigen::VectorXd& f_end, N_Vector work) {
+void Simulator::RefineJointPeaks(void* cv, double t_prev, double t, const VectorNd& f_start,
+                                 const VectorNd& f_end, N_Vector work) {
   const double h = t - t_prev;
   if (!(h > 0) || f_start.size() != n_ || f_end.size() != n_) return;
   double* w = N_VGetArrayPointer(work);
-  Eigen::VectorXd f_mid;
+  VectorNd f_mid;
   Check(CVodeGetDky(cv, t_prev + 0.5 * h, 0, work), "CVodeGetDky");
   TrackJoints(w, &f_mid);
   for (int j = 0; j < n_; ++j) {
@@ -613,7 +613,7 @@ void Simulator::Run(SimulationResult* result) {
         double tq;
         Check(CVodeGetQuad(cv, &tq, yQ.get()), "CVodeGetQuad");
         // Convergence bookkeeping and the run's extremes at every step end.
-        const Eigen::VectorXd tau_abs_start = tau_abs_last_;
+        const VectorNd tau_abs_start = tau_abs_last_;
         const double e = Track(yv);
         if (NearJointPeak(tau_abs_start) || NearJointPeak(tau_abs_last_))
           RefineJointPeaks(cv, t_prev, t, tau_abs_start, tau_abs_last_, ytmp.get());
