@@ -7,6 +7,8 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "core/format.hpp"
+
 namespace uvs {
 
 inline nlohmann::json JsonNumber(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
@@ -23,20 +25,15 @@ template <class Derived> nlohmann::json JsonRows(const Eigen::MatrixBase<Derived
   return a;
 }
 
-/// A gain matrix as a scenario file would say it: a number when it is c I, its diagonal when it
-/// is diagonal, else its rows.
+/// A gain matrix as a scenario file would say it (core/format.hpp ShapeOf): a number, its
+/// diagonal, or its rows.
 template <class Derived> nlohmann::json GainMatrixJson(const Eigen::MatrixBase<Derived>& M) {
-  const Eigen::Index n = M.rows();
-  if (n == 0) return nlohmann::json();
-  double off_identity = 0, off_diagonal = 0;
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = 0; j < M.cols(); ++j) {
-      const double v = M(i, j);
-      off_identity = std::max(off_identity, std::abs(v - (i == j ? double(M(0, 0)) : 0.0)));
-      if (i != j) off_diagonal = std::max(off_diagonal, std::abs(v));
-    }
-  if (off_identity == 0.0) return JsonNumber(M(0, 0));
-  if (off_diagonal == 0.0) return JsonArray(M.diagonal());
+  if (M.size() == 0) return nlohmann::json();
+  switch (ShapeOf(M)) {
+    case GainShape::kScalar: return JsonNumber(M(0, 0));
+    case GainShape::kDiagonal: return JsonArray(M.diagonal());
+    case GainShape::kFull: break;
+  }
   return JsonRows(M);
 }
 

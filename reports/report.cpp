@@ -9,8 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/format.hpp"
 #include "io/csv_io.hpp"
-#include "io/json_util.hpp"
 #include "io/errors.hpp"
 #include "io/output_dir.hpp"
 #include "io/scenario_io.hpp"
@@ -417,9 +417,8 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
       const Scenario& s = r.scenario;
       html << "<p>" << HtmlEscape(s.description) << "</p>\n";
       if (!s.description.empty()) md << s.description << "\n\n";
-      const std::string g = "Kp = " + JsonText(GainMatrixJson(s.gains.Kp)) + ", Kv = " +
-                            JsonText(GainMatrixJson(s.gains.Kv)) + ", K1 = " + Num(s.gains.K1) +
-                            ", K2 = " + Num(s.gains.K2);
+      const std::string g = "Kp = " + FormatGain(s.gains.Kp) + ", Kv = " + FormatGain(s.gains.Kv) +
+                            ", K1 = " + Num(s.gains.K1) + ", K2 = " + Num(s.gains.K2);
       html << "<p>Gains: " << g << "; mode " << (s.sim.mode == SimMode::kContinuous ? "continuous" : "sampled")
            << ", band " << s.sim.converged_px << " px</p>\n";
       md << "Gains: " << g << "\n\n";

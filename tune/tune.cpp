@@ -28,16 +28,6 @@ using Clock = std::chrono::steady_clock;
 
 std::string Fmt(double v, int prec = 4) { return FormatSig(v, prec); }
 
-// Kv as a scalar when it is one (c I), else its diagonal "[a, b, c]".
-std::string KvText(const MatrixNd& Kv, int prec) {
-  const int n = static_cast<int>(Kv.rows());
-  if (n == 0) return "-";
-  if ((Kv - Kv(0, 0) * MatrixNd::Identity(n, n)).cwiseAbs().maxCoeff() <= 0.0) return Fmt(Kv(0, 0), prec);
-  std::string s = "[";
-  for (int j = 0; j < n; ++j) s += (j ? ", " : "") + Fmt(Kv(j, j), prec);
-  return s + "]";
-}
-
 // Which gains are free, in the order of x.
 struct Layout {
   bool kp = true, kv = true, k1 = true, k2 = true;
@@ -277,8 +267,8 @@ void Tuner::Report() {
   const Gains g = GainsAt(o_, start_gains_, n_, b.x);
   std::ostringstream os;
   os << "eval " << done << "/" << o_.max_evals << ", " << Fmt(done / std::max(el, 1e-9), 3) << "/s, best "
-     << Fmt(b.objective) << (b.feasible ? " s" : " (infeasible)") << " at Kp " << Fmt(g.Kp(0, 0), 3) << " Kv "
-     << KvText(g.Kv, 3) << " K1 " << Fmt(g.K1, 3) << " K2 " << Fmt(g.K2, 3) << ", ~"
+     << Fmt(b.objective) << (b.feasible ? " s" : " (infeasible)") << " at Kp " << FormatGain(g.Kp, 3) << " Kv "
+     << FormatGain(g.Kv, 3) << " K1 " << Fmt(g.K1, 3) << " K2 " << Fmt(g.K2, 3) << ", ~"
      << Fmt(el / std::max(done, 1) * std::max(0, o_.max_evals - done), 3) << " s left";
   o_.progress(os.str());
 }
@@ -419,9 +409,10 @@ void Tuner::Run() {
                   (start.feasible ? Fmt(start.objective) + " s" : std::string("infeasible")) + ")";
   } else {
     sum.status = TuneStatus::kInfeasible;
-    sum.message = "no evaluated gains met every limit and converged within " + Fmt(horizon_) +
-                  " s; the least infeasible exceeds a limit by " + Fmt(100 * best.violation, 3) + " % (" +
-                  Fmt(best.objective) + " penalized)";
+    sum.message = "no evaluated gains met every limit and converged within " + Fmt(horizon_) + " s; the least infeasible " +
+                  (best.violation > kViolationTol ? "exceeds a limit by " + Fmt(100 * best.violation, 3) + " %"
+                                                  : std::string("meets every limit but does not converge")) +
+                  " (" + Fmt(best.objective) + " penalized)";
   }
   // Margins at the best point, from a re-run (cheap next to the search).
   for (const Scenario& r0 : runs_) {
@@ -478,10 +469,9 @@ const char* ToString(TuneStatus s) {
 std::string TuneSummary::BriefReport() const {
   std::ostringstream os;
   os.precision(4);
-  os << ToString(status) << ": " << message << "; Kp " << best_gains.Kp(0, 0) << " Kv " << KvText(best_gains.Kv, 4)
-     << " K1 " << best_gains.K1 << " K2 " << best_gains.K2 << "; " << evaluations << " evaluations ("
-     << replayed << " replayed, " << local_runs << " local runs), " << wall_time_s << " s";
-
+  os << ToString(status) << ": " << message << "; Kp " << FormatGain(best_gains.Kp, 4) << " Kv "
+     << FormatGain(best_gains.Kv, 4) << " K1 " << best_gains.K1 << " K2 " << best_gains.K2 << "; " << evaluations
+     << " evaluations (" << replayed << " replayed, " << local_runs << " local runs), " << wall_time_s << " s";
   return os.str();
 }
 

@@ -214,6 +214,13 @@ TEST(Tune, InfeasibleLimitsEndWithAClearReport) {
   EXPECT_EQ(r.summary.status, TuneStatus::kInfeasible);
   EXPECT_NE(r.summary.message.find("no evaluated gains met every limit"), std::string::npos) << r.summary.message;
   EXPECT_LT(r.summary.margins.at("torque"), 0.0);
+  // No limit at all, but a horizon too short to converge in: said as such, not as a 0 % excess.
+  TuneOptions short_horizon = Small(6);
+  short_horizon.horizon = 0.2;
+  TuneResult q;
+  Tune(short_horizon, {Fast()}, &q);
+  EXPECT_EQ(q.summary.status, TuneStatus::kInfeasible);
+  EXPECT_NE(q.summary.message.find("meets every limit but does not converge"), std::string::npos) << q.summary.message;
 }
 
 TEST(Tune, SeveralScenariosAndSamplesAggregate) {
