@@ -9,28 +9,19 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/common/files.hpp"
 #include "tests/common/random_scenarios.hpp"
 
 namespace {
+
+using uvs::Slurp;
 
 struct CommandResult {
   int code = -1;
   std::string out, err;
 };
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string TempDir() {
-  char tmpl[] = "/tmp/uvs_cli_XXXXXX";
-  const char* d = mkdtemp(tmpl);
-  EXPECT_NE(d, nullptr);
-  return d ? d : "/tmp";
-}
+std::string TempDir() { return uvs::TempDir("uvs_cli_"); }
 
 CommandResult Uvs(const std::string& args) {
   static const std::string dir = TempDir();

@@ -17,6 +17,7 @@
 #include "io/tune_io.hpp"
 #include "io/verify_output.hpp"
 #include "reports/report.hpp"
+#include "tests/common/files.hpp"
 #include "sim/simulate.hpp"
 #include "tune/tune.hpp"
 #include "verify/verify.hpp"
@@ -25,17 +26,7 @@ namespace uvs {
 namespace {
 namespace fs = std::filesystem;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string TempDir() {
-  char tmpl[] = "/tmp/uvs_report_XXXXXX";
-  return mkdtemp(tmpl);
-}
+std::string TempDir() { return uvs::TempDir("uvs_report_"); }
 
 // A simulated run (and its verify output) written the way the CLI writes them.
 std::string MakeRun(const std::string& root, const std::string& name, const std::vector<std::string>& o) {
