@@ -22,14 +22,15 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 # ---- core: the mathematics of shared/spec/adaptive-law.md, no files, no solvers
 add_library(uvs_core
-  core/robot.cpp core/camera.cpp core/features.cpp core/law.cpp core/inspect.cpp core/rank.cpp)
+  core/robot.cpp core/camera.cpp core/features.cpp core/law.cpp core/inspect.cpp core/rank.cpp
+  core/history.cpp)
 target_include_directories(uvs_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(uvs_core PUBLIC Eigen3::Eigen)
 
 # ---- sim: the closed loop under CVODES
 find_package(SUNDIALS REQUIRED)
 find_package(Ceres REQUIRED)  # ceres::Jet for the exact Jacobian (header only use here)
-add_library(uvs_sim sim/simulate.cpp sim/history.cpp)
+add_library(uvs_sim sim/simulate.cpp)
 target_link_libraries(uvs_sim PUBLIC uvs_core
   PRIVATE SUNDIALS::cvodes_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixdense_shared
           SUNDIALS::sunlinsoldense_shared Ceres::ceres)

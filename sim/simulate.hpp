@@ -10,7 +10,7 @@
 
 #include "core/scenario.hpp"
 #include "sim/closed_loop.hpp"
-#include "sim/history.hpp"
+#include "core/history.hpp"
 
 namespace uvs {
 

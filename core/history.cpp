@@ -1,4 +1,4 @@
-#include "sim/history.hpp"
+#include "core/history.hpp"
 
 #include <Eigen/SVD>
 
