@@ -36,7 +36,7 @@ target_link_libraries(uvs_sim PUBLIC uvs_core
           SUNDIALS::sunlinsoldense_shared Ceres::ceres)
 
 # ---- identify: batch identification of theta with Ceres
-add_library(uvs_identify identify/identify.cpp)
+add_library(uvs_identify identify/identify.cpp identify/robust_start.cpp)
 target_link_libraries(uvs_identify PUBLIC uvs_core PRIVATE Ceres::ceres)
 
 # ---- verify: numeric checks of the proofs

@@ -12,7 +12,9 @@
 #include <ceres/ceres.h>
 
 #include "core/law.hpp"
+#include "core/format.hpp"
 #include "core/rank.hpp"
+#include "identify/robust_start.hpp"
 
 namespace uvs {
 namespace {
@@ -79,6 +81,15 @@ Vector12d Denormalized(const HartleyNormalization& nz, const Vector12d& theta_n,
   return ThetaFromMatrix(NormalizeProjection(ThetaFromMatrix(nz.Denormalize(MatrixFromTheta(theta_n))), pts));
 }
 
+// "12 (t = 0.12 s), 40 (t = 0.4 s)": at most 10 samples, then how many more.
+std::string SampleList(const std::vector<int>& samples, const IdentificationData& data) {
+  std::string s = samples.size() == 1 ? "sample " : "samples ";
+  for (std::size_t k = 0; k < samples.size() && k < 10; ++k)
+    s += (k ? ", " : "") + std::to_string(samples[k]) + " (t = " + FormatSig(data.t[samples[k]], 6) + " s)";
+  if (samples.size() > 10) s += " and " + std::to_string(samples.size() - 10) + " more";
+  return s;
+}
+
 Eigen::Matrix<double, 5, 1> IntrinsicsOf(const CameraDecomposition& d) {
   Eigen::Matrix<double, 5, 1> v;
   v << d.K.au, d.K.av, d.K.u0, d.K.v0, d.K.skew;
@@ -98,6 +109,10 @@ bool IdentifyOptions::IsValid(std::string* why) const {
   if (!(rank_noise_factor >= 1.0)) return fail("rank_noise_factor must be >= 1");
   if (!(rank_rel_tol > 0.0)) return fail("rank_rel_tol must be > 0");
   if (!(coplanar_tol > 0.0)) return fail("coplanar_tol must be > 0");
+  if (start_max_hypotheses < 1) return fail("start_max_hypotheses must be >= 1");
+  if (start_subset_samples < 0) return fail("start_subset_samples must be >= 0 (0: automatic)");
+  if (start_score_samples < 1) return fail("start_score_samples must be >= 1");
+  if (!(start_noise_factor >= 1.0)) return fail("start_noise_factor must be >= 1");
   return true;
 }
 
@@ -119,6 +134,8 @@ std::string IdentifySummary::BriefReport() const {
   if (status == IdentifyStatus::kSuccess || status == IdentifyStatus::kNoConvergence) {
     os << ", au " << camera.K.au << " av " << camera.K.av << " u0 " << camera.K.u0 << " v0 "
        << camera.K.v0 << ", rms " << rms_px << " px, " << (inliers) << " inliers of " << observations;
+    if (!excluded_samples.empty()) os << ", " << excluded_samples.size() << " samples left out of the start";
+    if (!pose_outlier_samples.empty()) os << ", " << pose_outlier_samples.size() << " outlier samples (every point off)";
     if (has_truth) os << ", angle to truth " << angle_rad << " rad";
   } else {
     os << " (" << message << ")";
@@ -155,22 +172,26 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   sum.observations = static_cast<int>(obs.size());
 
   // Distinct 3-D points (up to the 6 that Proposition 2 needs).
-  std::vector<Vector3d> distinct;
-  for (const Vector3d& x : pts) {
-    bool seen = false;
-    for (const Vector3d& d : distinct) seen = seen || (x - d).norm() < 1e-9;
-    if (!seen) distinct.push_back(x);
-    if (distinct.size() >= 6) break;
-  }
-  sum.distinct_points = static_cast<int>(distinct.size());
-  if (distinct.size() < 6) {
+  auto count_distinct = [](const std::vector<Vector3d>& x) {
+    std::vector<Vector3d> distinct;
+    for (const Vector3d& v : x) {
+      bool seen = false;
+      for (const Vector3d& d : distinct) seen = seen || (v - d).norm() < 1e-9;
+      if (!seen) distinct.push_back(v);
+      if (distinct.size() >= 6) break;
+    }
+    return static_cast<int>(distinct.size());
+  };
+  sum.distinct_points = count_distinct(pts);
+  if (sum.distinct_points < 6) {
     sum.status = IdentifyStatus::kNotIdentifiable;
-    sum.message = "fewer than 6 distinct points (" + std::to_string(distinct.size()) +
+    sum.message = "fewer than 6 distinct points (" + std::to_string(sum.distinct_points) +
                   "): theta is not identifiable";
     return;
   }
 
-  // Coplanarity, tested directly on the centred points.
+  // Coplanarity, tested directly on the centred points. Coplanar points stay coplanar in any
+  // subset, so no outlier can hide it: the robust start is then skipped.
   sum.planarity = Planarity(pts);
   sum.coplanar = sum.planarity < options.coplanar_tol;
 
@@ -179,44 +200,101 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   pixels.reserve(obs.size());
   for (const Observation& o : obs) pixels.push_back(o.xi);
   const HartleyNormalization nz = MakeHartleyNormalization(pts, pixels);
-  auto stack_svd = [&](auto&& pixel_of, Eigen::Matrix<double, 12, 12>* V, std::size_t stride) {
-    StackAccumulator acc;
-    for (std::size_t k = 0; k < obs.size(); k += stride) acc.Add(nz.Point(obs[k].x), nz.Pixel(pixel_of(obs[k])));
-    return acc.SingularValues(V);
-  };
-  Eigen::Matrix<double, 12, 12> V;
-  sum.singular_values = stack_svd([](const Observation& o) { return o.xi; }, &V, 1);
+  StartObservations so;
+  so.p = p;
+  so.s2 = nz.s2;
+  so.x.reserve(obs.size());
+  so.xi.reserve(obs.size());
+  for (const Observation& o : obs) {
+    so.x.push_back(nz.Point(o.x));
+    so.xi.push_back(nz.Pixel(o.xi));
+  }
+  const Vector12d theta_n_all = InlierDlt(so, {}, &sum.singular_values);
   const Eigen::Matrix<double, 12, 1>& sv = sum.singular_values;
   sum.observability = sv(10) / sv(0);
   sum.rank_measured = NoiseRank(sv, options.rank_noise_factor, options.rank_rel_tol);
-  Vector12d theta_n = V.col(11);
-  const Vector12d theta_lin = Denormalized(nz, theta_n, pts);
+  const Vector12d theta_lin = Denormalized(nz, theta_n_all, pts);
   sum.theta_linear = theta_lin;
-  // The consistent stack needs a physical camera to reproject with; a degenerate linear
-  // estimate (as coplanar data give: a 4-dimensional null space) falls back to the noise rule.
-  bool physical = DecomposeTheta(theta_lin, pts).valid;
-  for (const Vector3d& x : pts) physical = physical && theta_lin.segment<3>(8).dot(x) + theta_lin(11) > 0.0;
-  if (!physical) {
-    sum.rank = sum.rank_measured;
+
+  // Robust start over samples; the rank is decided on its inliers.
+  RobustStartResult start;
+  if (options.robust_start && !sum.coplanar) {
+    RobustStartSettings st;
+    st.max_hypotheses = options.start_max_hypotheses;
+    st.subset_samples = options.start_subset_samples;
+    st.score_samples = options.start_score_samples;
+    st.seed = options.start_seed;
+    st.min_threshold_px = 3.0 * options.loss_scale;
+    st.noise_factor = options.start_noise_factor;
+    start = RobustStart(st, so, theta_n_all, sv);
   } else {
-    // The rank of a configuration is decided on an even subsample of it (all of it up to
-    // rank_max_observations): the observations stay spread over the whole log.
-    const std::size_t stride = 1 + obs.size() / std::max(6, options.rank_max_observations);
-    const Eigen::Matrix<double, 12, 1> sc = stack_svd(
-        [&](const Observation& o) {
-          double z;
-          Vector2d xi;
-          Project(theta_lin, o.x, &z, &xi);
-          return xi;
-        },
-        nullptr, stride);
+    start.theta_n = theta_n_all;
+    start.singular_values = sv;
+    start.inlier.assign(data.size(), 1);
+  }
+  sum.start_sampled = start.sampled;
+  sum.start_hypotheses = start.hypotheses;
+  sum.start_threshold_px = start.threshold_px;
+  sum.start_sigma_px = start.sigma_px;
+  sum.start_singular_values = start.singular_values;
+  sum.start_rank_measured = NoiseRank(start.singular_values, options.rank_noise_factor, options.rank_rel_tol);
+  for (int j = 0; j < data.size(); ++j)
+    if (!start.inlier[j]) sum.excluded_samples.push_back(j);
+  sum.rank_samples = data.size() - static_cast<int>(sum.excluded_samples.size());
+  std::vector<Vector3d> pts_in;
+  if (sum.excluded_samples.empty()) {
+    pts_in = pts;
+  } else {
+    for (std::size_t k = 0; k < obs.size(); ++k)
+      if (start.inlier[obs[k].sample]) pts_in.push_back(obs[k].x);
+    sum.distinct_points = count_distinct(pts_in);
+    sum.planarity = Planarity(pts_in);
+    sum.coplanar = sum.planarity < options.coplanar_tol;
+  }
+  const Vector12d theta_start = Denormalized(nz, start.theta_n, pts_in);
+  sum.theta_start = theta_start;
+
+  // The consistent stack needs a physical camera to reproject with; a degenerate start (as
+  // coplanar data give: a 4-dimensional null space) falls back to the noise rule.
+  bool physical = DecomposeTheta(theta_start, pts_in).valid;
+  for (const Vector3d& x : pts_in) physical = physical && theta_start.segment<3>(8).dot(x) + theta_start(11) > 0.0;
+  if (!physical) {
+    sum.rank = sum.start_rank_measured;
+  } else {
+    // The rank of a configuration is decided on an even subsample of its inlier observations
+    // (all of them up to rank_max_observations), spread over the whole log.
+    const std::size_t n_in = static_cast<std::size_t>(sum.rank_samples) * p;
+    const std::size_t stride = 1 + n_in / std::max(6, options.rank_max_observations);
+    StackAccumulator acc;
+    std::size_t seen = 0;
+    for (std::size_t k = 0; k < obs.size(); ++k) {
+      if (!start.inlier[obs[k].sample]) continue;
+      if (seen++ % stride != 0) continue;
+      double z;
+      Vector2d xi;
+      Project(start.theta_n, so.x[k], &z, &xi);
+      acc.Add(so.x[k], xi);
+    }
+    const Eigen::Matrix<double, 12, 1> sc = acc.SingularValues();
     for (int k = 0; k < 11; ++k) sum.rank += sc(k) > options.rank_rel_tol * sc(0);
   }
   sum.linear_wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (!sum.excluded_samples.empty())
+    sum.warnings.push_back("robust start: " + std::to_string(sum.excluded_samples.size()) + " of " +
+                           std::to_string(data.size()) + " samples left out (a point more than " +
+                           FormatSig(start.threshold_px, 3) + " px off): " + SampleList(sum.excluded_samples, data));
+  if (sum.distinct_points < 6) {
+    sum.status = IdentifyStatus::kNotIdentifiable;
+    sum.message = "fewer than 6 distinct points in the inlier samples (" + std::to_string(sum.distinct_points) +
+                  "): theta is not identifiable";
+    return;
+  }
   if (sum.coplanar || sum.rank < 11) {
     const std::string what = sum.coplanar ? "the points lie in a plane: theta is not identifiable"
                                           : "theta is not identifiable";
     sum.message = what + ", rank " + std::to_string(sum.rank) + " of 11";
+    if (!sum.excluded_samples.empty())
+      sum.message += " (on " + std::to_string(sum.rank_samples) + " inlier samples)";
     if (!options.allow_rank_deficient) {
       sum.status = IdentifyStatus::kNotIdentifiable;
       return;
@@ -224,19 +302,36 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
     sum.warnings.push_back(sum.message + " (--allow-rank-deficient: going on)");
   }
   {
-    double ss = 0.0;
+    double ss = 0.0, ss_in = 0.0;
     for (const Observation& o : obs) {
       double z;
       Vector2d xi;
       Project(theta_lin, o.x, &z, &xi);
       ss += (xi - o.xi).squaredNorm();
+      if (start.inlier[o.sample]) {
+        Project(theta_start, o.x, &z, &xi);
+        ss_in += (xi - o.xi).squaredNorm();
+      }
     }
     sum.linear_rms_px = std::sqrt(ss / obs.size());
+    sum.start_rms_px = std::sqrt(ss_in / (static_cast<double>(sum.rank_samples) * p));
   }
+  // The nonlinear stage uses the observations within the start's threshold: every one on the
+  // fast path, as a plain least-squares start would. A robust loss alone does not suffice: on a
+  // weakly conditioned log (poses clustered near the goal) the bounded pull of a few gross
+  // outliers slides the estimate along the flat valley of the cost (issue 11: a_u 13.6 px for
+  // a true 800 from an exact start, with one wrong joint reading).
+  std::vector<char> used(obs.size(), 1);
+  if (start.sampled) {
+    std::vector<double> rs;
+    ResidualNorms(so, start.theta_n, &rs);
+    for (std::size_t k = 0; k < obs.size(); ++k) used[k] = rs[k] <= start.threshold_px;
+  }
+  sum.observations_used = static_cast<int>(std::count(used.begin(), used.end(), 1));
 
   // Nonlinear stage: the reprojection error over M' on the unit sphere, robust per observation.
   double params[12];
-  for (int k = 0; k < 12; ++k) params[k] = theta_n(k);
+  for (int k = 0; k < 12; ++k) params[k] = start.theta_n(k);
   // The loss objects are shared by all residual blocks; Problem does not own them.
   std::unique_ptr<ceres::LossFunction> loss;
   if (options.loss == RobustLoss::kHuber) loss = std::make_unique<ceres::HuberLoss>(options.loss_scale);
@@ -245,8 +340,8 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   popt.disable_all_safety_checks = true;  // 2N blocks of one shape, built here
   ceres::Problem problem(popt);
-  for (const Observation& o : obs)
-    problem.AddResidualBlock(new ReprojectionCost(nz.Point(o.x), nz.Pixel(o.xi), nz.s2), loss.get(), params);
+  for (std::size_t k = 0; k < obs.size(); ++k)
+    if (used[k]) problem.AddResidualBlock(new ReprojectionCost(so.x[k], so.xi[k], nz.s2), loss.get(), params);
   problem.SetManifold(params, new ceres::SphereManifold<12>());
   ceres::Solver::Options sopt;
   sopt.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // 12 parameters
@@ -278,7 +373,7 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   norms.reserve(obs.size());
   result->residuals.reserve(obs.size());
   double ss = 0.0;
-  std::vector<char> flagged(data.size(), 0);
+  std::vector<int> flagged(data.size(), 0);  // outlier observations per sample
   for (const Observation& o : obs) {
     double z;
     Vector2d xi;
@@ -289,22 +384,36 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
     res.point = o.point;
     res.ru = r(0);
     res.rv = r(1);
-    if (loss) {
+    const std::size_t k = result->residuals.size();
+    if (!used[k]) {
+      res.weight = 0.0;  // not in the nonlinear problem
+      res.excluded = true;
+    } else if (loss) {
       double rho[3];
       loss->Evaluate(r.squaredNorm(), rho);
       res.weight = rho[1];
     }
-    result->residuals.push_back(res);
-    norms.push_back(r.norm());
-    ss += r.squaredNorm();
     if (r.norm() < 3.0 * options.loss_scale) {
       ++sum.inliers;
     } else {
-      flagged[o.sample] = 1;
+      res.outlier = 1;
+      ++flagged[o.sample];
     }
+    result->residuals.push_back(res);
+    norms.push_back(r.norm());
+    ss += r.squaredNorm();
   }
-  for (int j = 0; j < data.size(); ++j)
+  for (int j = 0; j < data.size(); ++j) {
     if (flagged[j]) sum.outlier_samples.push_back(j);
+    if (p >= 2 && flagged[j] == p) sum.pose_outlier_samples.push_back(j);
+  }
+  for (int j : sum.pose_outlier_samples)
+    for (int i = 0; i < p; ++i) result->residuals[static_cast<std::size_t>(j) * p + i].outlier = 2;
+  if (!sum.pose_outlier_samples.empty())
+    sum.warnings.push_back(std::to_string(sum.pose_outlier_samples.size()) +
+                           " outlier sample(s) with every point more than " + FormatSig(3.0 * options.loss_scale, 3) +
+                           " px off (a wrong joint reading or time stamp?): " +
+                           SampleList(sum.pose_outlier_samples, data));
   sum.rms_px = std::sqrt(ss / obs.size());
   sum.max_px = *std::max_element(norms.begin(), norms.end());
   std::nth_element(norms.begin(), norms.begin() + norms.size() / 2, norms.end());
@@ -338,6 +447,7 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
       double* jac[1] = {J};
       const double* par[1] = {params};
       for (std::size_t o = 0; o < obs.size(); ++o) {
+        if (!used[o]) continue;
         if (rows + 2 > buf.rows()) flush();
         const ReprojectionCost cost(nz.Point(obs[o].x), nz.Pixel(obs[o].xi), nz.s2);
         cost.Evaluate(par, r2, jac);
@@ -363,7 +473,7 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
     if (cov.Compute(blocks, &cov_problem)) {
       Eigen::Matrix<double, 12, 12, Eigen::RowMajor> C;
       cov.GetCovarianceBlock(cov_params, cov_params, C.data());
-      sum.s2 = 2.0 * cs.final_cost / (2.0 * obs.size() - 11.0);
+      sum.s2 = 2.0 * cs.final_cost / (2.0 * sum.observations_used - 11.0);
       Eigen::Matrix<double, 5, 12> J;
       const double h = 1e-6;
       for (int k = 0; k < 12; ++k) {

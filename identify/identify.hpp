@@ -7,6 +7,7 @@
 // Ceres-style: IdentifyOptions (IsValid), IdentifySummary (starts "not run").
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -42,6 +43,18 @@ struct IdentifyOptions {
   int rank_max_observations = 20000;
   /// The points are coplanar when sigma_min / sigma_max of the centred 3-D points is below this.
   double coplanar_tol = 1e-6;
+  /// Robust start (identify/robust_start.hpp): unless the plain DLT fits every observation
+  /// within 3 loss_scale, LMedS-RANSAC over samples (DLTs of start_subset_samples random
+  /// samples, 0: ceil(6/p) + 1, scored on at most start_score_samples evenly spread ones),
+  /// then refits on the inlier samples (every point within max(3 loss_scale,
+  /// start_noise_factor sigma), sigma from the median residual). The rank is decided on the
+  /// inliers and the nonlinear stage starts there. false: the plain DLT, as before.
+  bool robust_start = true;
+  int start_max_hypotheses = 500;
+  int start_subset_samples = 0;
+  int start_score_samples = 500;
+  std::uint64_t start_seed = 1;  ///< the hypotheses' RNG (mt19937_64): runs are reproducible
+  double start_noise_factor = 4.0;
   bool IsValid(std::string* why) const;
 };
 
@@ -59,6 +72,10 @@ struct ObservationResidual {
   int sample = 0, point = 0;
   double ru = 0.0, rv = 0.0;  ///< px, measured - predicted
   double weight = 1.0;        ///< the robust loss's rho'(s): 1 inside the quadratic zone
+  /// 0: inlier; 1: |r| above 3 loss_scale; 2: so are all the points of its sample (p >= 2),
+  /// the sample is inconsistent as a whole (a wrong joint reading or time stamp?).
+  int outlier = 0;
+  bool excluded = false;      ///< left out of the nonlinear stage (beyond the start's threshold)
 };
 
 struct IdentifySummary {
@@ -71,24 +88,37 @@ struct IdentifySummary {
   Eigen::Matrix<double, 12, 1> singular_values = Eigen::Matrix<double, 12, 1>::Zero();  ///< normalized stack
   double observability = 0.0;  ///< sigma_11 / sigma_1 of the normalized stack
   /// The rank that decides identifiability: of the normalized stack built from the 3-D points
-  /// and their reprojections under the linear estimate. Identifiability is a property of the
-  /// point configuration (Proposition 2); on consistent data the null space is exact, so
-  /// sigma_k counts above rank_rel_tol sigma_1, and gross outliers cannot hide rank 11. When
-  /// the linear estimate is no physical camera (coplanar data), rank_measured decides.
+  /// of the inlier samples (robust start) and their reprojections under the start.
+  /// Identifiability is a property of the point configuration (Proposition 2); on consistent
+  /// data the null space is exact, so sigma_k counts above rank_rel_tol sigma_1. When the start
+  /// is no physical camera (coplanar data), start_rank_measured decides. Gross outliers wreck
+  /// a plain DLT (no physical camera, then sigma_12 inflated by them): hence the robust start.
   int rank = 0;
-  /// The rank of the measured stack by the noise rule (sigma_k above rank_noise_factor sigma_12);
-  /// reported, not decisive: gross outliers inflate sigma_12.
+  /// The rank of the measured stack of all samples by the noise rule (sigma_k above
+  /// rank_noise_factor sigma_12); reported, not decisive: gross outliers inflate sigma_12.
   int rank_measured = 0;
   bool coplanar = false;
-  double planarity = 0.0;      ///< sigma_min / sigma_max of the centred points
+  double planarity = 0.0;      ///< sigma_min / sigma_max of the centred points (inlier samples)
   Vector12d theta_linear = Vector12d::Zero();  ///< normalized (spec §10)
   double linear_rms_px = 0.0;
+  // Robust start (the fields above are the plain DLT over all samples)
+  bool start_sampled = false;  ///< false: the plain DLT fitted every observation (or robust_start off)
+  int start_hypotheses = 0;
+  double start_threshold_px = 0.0, start_sigma_px = 0.0;
+  std::vector<int> excluded_samples;  ///< left out of the start and of the rank decision
+  int rank_samples = 0;               ///< samples the rank was decided on
+  Eigen::Matrix<double, 12, 1> start_singular_values = Eigen::Matrix<double, 12, 1>::Zero();  ///< inlier stack
+  int start_rank_measured = 0;        ///< noise rule on the inlier stack
+  Vector12d theta_start = Vector12d::Zero();  ///< normalized (spec §10); the nonlinear stage's start
+  double start_rms_px = 0.0;          ///< over the inlier samples
   // Nonlinear stage
   int iterations = 0;
   std::string termination;
   double initial_cost = 0.0, final_cost = 0.0;  ///< Ceres cost, 1/2 sum rho
+  int observations_used = 0;  ///< in the nonlinear stage: those within start_threshold_px of the start
   int inliers = 0;
   std::vector<int> outlier_samples;  ///< samples with an observation above 3 loss_scale
+  std::vector<int> pose_outlier_samples;  ///< samples with every point above 3 loss_scale (p >= 2)
   // Result
   Vector12d theta = Vector12d::Zero();  ///< |m3bar| = 1, depths positive
   CameraDecomposition camera;

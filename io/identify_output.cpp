@@ -68,12 +68,25 @@ nlohmann::json IdentificationJson(const IdentifyResult& r, const LogReadReport& 
                  {"planarity", s.planarity},
                  {"theta", JsonArray(s.theta_linear)},
                  {"rms_px", s.linear_rms_px}};
-  j["nonlinear"] = {{"iterations", s.iterations},
+  j["start"] = {{"sampled", s.start_sampled},
+                {"hypotheses", s.start_hypotheses},
+                {"threshold_px", s.start_threshold_px},
+                {"sigma_px", s.start_sigma_px},
+                {"samples_excluded", s.excluded_samples.size()},
+                {"excluded_samples", s.excluded_samples},
+                {"rank_samples", s.rank_samples},
+                {"singular_values", JsonArray(s.start_singular_values)},
+                {"rank_measured", s.start_rank_measured},
+                {"theta", JsonArray(s.theta_start)},
+                {"rms_px", s.start_rms_px}};
+  j["nonlinear"] = {{"observations_used", s.observations_used},
+                    {"iterations", s.iterations},
                     {"termination", s.termination},
                     {"initial_cost", s.initial_cost},
                     {"final_cost", s.final_cost},
                     {"inliers", s.inliers},
-                    {"outlier_samples", s.outlier_samples}};
+                    {"outlier_samples", s.outlier_samples},
+                    {"pose_outlier_samples", s.pose_outlier_samples}};
   j["theta"] = JsonArray(s.theta);
   j["camera"] = CameraJson(s.camera);
   j["intrinsics_std"] = {{"au", s.intrinsics_std(0)}, {"av", s.intrinsics_std(1)},
@@ -137,8 +150,10 @@ void WriteIdentificationOutput(const std::string& dir, const IdentifyResult& r,
     rows.reserve(r.residuals.size());
     for (const ObservationResidual& o : r.residuals)
       rows.push_back({static_cast<double>(o.sample), static_cast<double>(o.point + 1), o.ru, o.rv,
-                      std::hypot(o.ru, o.rv), o.weight});
-    out.Write("residuals.csv", FormatCsv({"sample", "point", "ru", "rv", "norm", "weight"}, rows));
+                      std::hypot(o.ru, o.rv), o.weight, static_cast<double>(o.outlier),
+                      o.excluded ? 1.0 : 0.0});
+    out.Write("residuals.csv",
+              FormatCsv({"sample", "point", "ru", "rv", "norm", "weight", "outlier", "excluded"}, rows));
   }
   out.Commit();
 }

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -203,7 +204,7 @@ TEST(CliIdentify, IdentifiesTheCameraFromASimulationAndComparesOnline) {
     EXPECT_NE(yaml.find(key), std::string::npos) << key << "\n" << yaml;
   EXPECT_EQ(yaml.find("image_width"), std::string::npos);  // thesis-sim2 has no image size
   const std::string res = Slurp(dir + "/id/residuals.csv");
-  EXPECT_EQ(res.rfind("sample,point,ru,rv,norm,weight\n", 0), 0u);
+  EXPECT_EQ(res.rfind("sample,point,ru,rv,norm,weight,outlier,excluded\n", 0), 0u);
 }
 
 TEST(CliIdentify, CoplanarLogExitsFour) {
@@ -342,6 +343,58 @@ TEST(CliReport, WritesThePageAndRejectsBadFolders) {
   EXPECT_TRUE(Exists(dir + "/rep/summary.md"));
   EXPECT_EQ(Uvs("report " + dir + "/missing -o " + dir + "/rep2").code, 2);
   EXPECT_FALSE(Exists(dir + "/rep2/index.html"));
+}
+
+}  // namespace
+
+namespace {
+
+// Issue 11 item 4: one bad sample of a 161-row log (thesis-sim2 every 0.5 s, noise free).
+// `row` 47 is sample 45 (t = 22.5 s, u1 = 459.5); `column` is replaced by `value`.
+std::string WithField(const std::string& csv, int row, const std::string& column, const std::string& value) {
+  std::istringstream in(csv);
+  std::string line, out, header;
+  for (int k = 1; std::getline(in, line); ++k) {
+    if (k == 1) header = line;
+    if (k == row) {
+      std::vector<std::string> f;
+      std::stringstream hs(header), ls(line);
+      int col = 0, want = -1;
+      for (std::string h; std::getline(hs, h, ','); ++col) want = h == column ? col : want;
+      for (std::string v; std::getline(ls, v, ',');) f.push_back(v);
+      f.at(want) = value;
+      line.clear();
+      for (std::size_t c = 0; c < f.size(); ++c) line += (c ? "," : "") + f[c];
+    }
+    out += line + "\n";
+  }
+  return out;
+}
+
+TEST(CliIdentify, OneBadSampleNeitherFlipsTheRankNorWrecksTheCamera) {
+  const std::string dir = TempDir();
+  ASSERT_EQ(Uvs("simulate --preset thesis-sim2 --set sim.output_period=0.5 -o " + dir + "/sim").code, 0);
+  const std::string log = Slurp(dir + "/sim/trajectory.csv");
+  WriteFile(dir + "/u600.csv", WithField(log, 47, "u1", "600"));
+  WriteFile(dir + "/q0.csv", WithField(log, 47, "q2", "0"));
+  for (const char* name : {"u600", "q0"}) {
+    const CommandResult r = Uvs("identify " + dir + "/" + name + ".csv --preset thesis-sim2 -o " + dir + "/" + name);
+    ASSERT_EQ(r.code, 0) << name << ": " << r.out << r.err;
+    const nlohmann::json j = nlohmann::json::parse(Slurp(dir + "/" + name + "/identification.json"));
+    EXPECT_EQ(j["linear"]["rank"], 11) << name;
+    EXPECT_EQ(j["start"]["excluded_samples"], std::vector<int>{45}) << name;
+    // Noise-free log, the bad observations out of the nonlinear stage: the camera is exact.
+    EXPECT_NEAR(j["camera"]["intrinsics"]["au"].get<double>(), 800.0, 1e-6 * 800) << name;
+    EXPECT_NE(r.err.find("sample 45 (t = 22.5 s)"), std::string::npos) << r.err;
+  }
+  const nlohmann::json q0 = nlohmann::json::parse(Slurp(dir + "/q0/identification.json"));
+  EXPECT_EQ(q0["nonlinear"]["pose_outlier_samples"], std::vector<int>{45});
+  const std::string res = Slurp(dir + "/q0/residuals.csv");
+  EXPECT_EQ(res.rfind("sample,point,ru,rv,norm,weight,outlier,excluded\n", 0), 0u);
+  const std::size_t at = res.find("\n45,1,");
+  ASSERT_NE(at, std::string::npos);
+  const std::string row = res.substr(at + 1, res.find('\n', at + 1) - at - 1);
+  EXPECT_EQ(row.substr(row.size() - 4), ",2,1") << row;  // outlier sample, left out
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // Batch identification on synthetic logs with known cameras: noise-free exactness, robustness
 // to outliers, the reported standard deviations against the empirical spread, rank
 // deficiency by name.
+#include <algorithm>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -224,6 +225,150 @@ TEST(Identify, FewerThanSixDistinctPoints) {
   const IdentifyResult r = RunId(s, log.data);
   EXPECT_EQ(r.summary.status, IdentifyStatus::kNotIdentifiable);
   EXPECT_NE(r.summary.message.find("fewer than 6 distinct points"), std::string::npos);
+}
+
+// A servoing-like log: the joints converge from q_nominal + a to q_nominal along damped
+// oscillations, sampled every 0.5 s for 80 s (161 samples, like `uvs simulate` of
+// thesis-sim2 with output_period = 0.5). The poses cluster near the goal, so the stack is
+// weakly conditioned (sigma_11/sigma_1 ~ 1e-2) yet identifiable: the case of issue 11.
+IdentificationData MakePath(const Rig& s, std::uint64_t seed, double sigma = 0.5, int samples = 161) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const int n = static_cast<int>(s.q_nominal.size());
+  VectorNd a(n), w(n), phi(n);
+  for (int i = 0; i < n; ++i) {
+    a(i) = 0.25 * u(rng);
+    w(i) = 0.3 + 0.2 * std::abs(u(rng));
+    phi(i) = 3.0 * u(rng);
+  }
+  const Vector12d theta = s.Theta();
+  IdentificationData d;
+  for (int k = 0; k < samples; ++k) {
+    const double t = 0.5 * k;
+    VectorNd q = s.q_nominal;
+    for (int i = 0; i < n; ++i) q(i) += a(i) * std::exp(-t / 20.0) * std::cos(w(i) * t + phi(i));
+    Eigen::VectorXd px = ProjectFeatures(s.robot, s.features, theta, q).xi;
+    for (int i = 0; i < px.size(); ++i) px(i) += sigma * g(rng);
+    d.t.push_back(t);
+    d.q.push_back(q);
+    d.pixels.push_back(px);
+  }
+  return d;
+}
+
+Eigen::Matrix<double, 5, 1> IntrinsicsOf(const IdentifySummary& m) {
+  Eigen::Matrix<double, 5, 1> v;
+  v << m.camera.K.au, m.camera.K.av, m.camera.K.u0, m.camera.K.v0, m.camera.K.skew;
+  return v;
+}
+
+bool Contains(const std::vector<int>& v, int x) { return std::find(v.begin(), v.end(), x) != v.end(); }
+
+// One observation pulled by Huber at bounded force among 2N = 966 residuals moves the
+// estimate by about 1/sqrt(2N) of one observation's share: well below a quarter of the clean
+// fit's standard deviation (the test's tolerance), far below the issue's 4.9 against 800.
+constexpr double kStdFraction = 0.25;
+
+void ExpectCameraNear(const IdentifySummary& m, const IdentifySummary& clean) {
+  ASSERT_GT(clean.intrinsics_std(0), 0.0);
+  const Eigen::Matrix<double, 5, 1> d = IntrinsicsOf(m) - IntrinsicsOf(clean);
+  for (int k = 0; k < 5; ++k)
+    EXPECT_LE(std::abs(d(k)), kStdFraction * clean.intrinsics_std(k))
+        << "intrinsic " << k << ": " << IntrinsicsOf(m)(k) << " vs clean " << IntrinsicsOf(clean)(k)
+        << " (std " << clean.intrinsics_std(k) << ")";
+}
+
+TEST(Identify, OneGrossPixelOutlierKeepsTheRankAndTheCamera) {
+  const Rig s = Akb();
+  IdentificationData d = MakePath(s, 7);
+  const IdentifyResult clean = RunId(s, d);
+  ASSERT_EQ(clean.summary.status, IdentifyStatus::kSuccess) << clean.summary.message;
+  ASSERT_EQ(clean.summary.rank, 11);
+  ASSERT_LT(clean.summary.observability, 0.1);  // weakly conditioned, as in the issue
+  d.pixels[80](0) += 140.0;  // issue 11: one u1 from ~459.5 to 600
+  const IdentifyResult r = RunId(s, d);
+  const IdentifySummary& m = r.summary;
+  ASSERT_EQ(m.status, IdentifyStatus::kSuccess) << m.message;
+  EXPECT_EQ(m.rank, 11);
+  EXPECT_EQ(m.excluded_samples, std::vector<int>{80});
+  EXPECT_EQ(m.rank_samples, 160);
+  EXPECT_EQ(m.outlier_samples, std::vector<int>{80});
+  EXPECT_TRUE(m.pose_outlier_samples.empty());  // one point off: a pixel outlier, not the pose
+  ExpectCameraNear(m, clean.summary);
+  // The bad observation is left out of the nonlinear stage; its sample's other points are not.
+  EXPECT_EQ(r.residuals[80 * 3].outlier, 1);
+  EXPECT_TRUE(r.residuals[80 * 3].excluded);
+  EXPECT_EQ(r.residuals[80 * 3 + 1].outlier, 0);
+  EXPECT_FALSE(r.residuals[80 * 3 + 1].excluded);
+  EXPECT_EQ(m.observations_used, 482);
+}
+
+TEST(Identify, WrongJointReadingIsAnOutlierSample) {
+  const Rig s = Akb();
+  IdentificationData d = MakePath(s, 7);
+  const IdentifyResult clean = RunId(s, d);
+  d.q[80](1) = 0.0;  // issue 11: one q2 = 0 (about 0.04 rad off: every point ~20 px off)
+  const IdentifyResult r = RunId(s, d);
+  const IdentifySummary& m = r.summary;
+  ASSERT_EQ(m.status, IdentifyStatus::kSuccess) << m.message;
+  EXPECT_EQ(m.rank, 11);
+  EXPECT_EQ(m.pose_outlier_samples, std::vector<int>{80});
+  EXPECT_TRUE(Contains(m.excluded_samples, 80));
+  ExpectCameraNear(m, clean.summary);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(r.residuals[80 * 3 + i].outlier, 2);
+  bool warned = false;
+  for (const std::string& w : m.warnings) 
+    warned = warned || (w.find("every point") != std::string::npos &&
+                        w.find("sample 80 (t = 40 s)") != std::string::npos);
+  EXPECT_TRUE(warned) << ::testing::PrintToString(m.warnings);
+}
+
+// Property over fixed seeds: 1-3 corrupted samples (a pixel 60-300 px off, or a joint reading
+// 0.05-0.5 rad off) never change the rank decision of a log. Two thirds of the logs are
+// identifiable paths, one third coplanar turntable motions (rank 8 whatever is corrupted).
+TEST(Identify, CorruptedSamplesNeverFlipTheRankDecision) {
+  const Rig akb = Akb();
+  Rig table = akb;  // as in CoplanarPointsAreRankEightByName
+  RobotModel turntable;
+  turntable.name = "turntable";
+  turntable.links.resize(1);
+  turntable.links[0].mass = 1.0;
+  turntable.links[0].inertia = Matrix3d::Identity() * 0.01;
+  turntable.Finalize();
+  table.robot = turntable;
+  table.features.points = {Vector3d(0.2, 0, 0), Vector3d(0.3, 0.1, 0), Vector3d(0.25, -0.1, 0)};
+  table.q_nominal = VectorNd::Zero(1);
+  LookAt(&table, Vector3d(1.0, 0.4, 1.2));
+  int flipped_without = 0;
+  for (std::uint64_t seed = 100; seed < 120; ++seed) {
+    const bool planar = seed % 3 == 0;
+    const Rig& s = planar ? table : akb;
+    IdentificationData d = planar ? MakeLog(s, 161, seed, 0.5, 0.0, 3.0).data : MakePath(s, seed);
+    const IdentifySummary clean = RunId(s, d).summary;
+    ASSERT_EQ(clean.status == IdentifyStatus::kNotIdentifiable, planar) << "seed " << seed << ": " << clean.message;
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const int bad = 1 + static_cast<int>(rng() % 3);
+    for (int b = 0; b < bad; ++b) {
+      const int j = static_cast<int>(rng() % d.size());
+      const double sign = u(rng) < 0.5 ? -1.0 : 1.0;
+      if (u(rng) < 0.5) {
+        d.pixels[j](static_cast<int>(rng() % d.pixels[j].size())) += sign * (60.0 + 240.0 * u(rng));
+      } else {
+        d.q[j](static_cast<int>(rng() % d.q[j].size())) += sign * (0.05 + 0.45 * u(rng));
+      }
+    }
+    const IdentifySummary m = RunId(s, d).summary;
+    EXPECT_EQ(m.status == IdentifyStatus::kNotIdentifiable, planar) << "seed " << seed << ": " << m.message;
+    EXPECT_EQ(m.rank, clean.rank) << "seed " << seed;
+    EXPECT_LE(m.excluded_samples.size(), static_cast<std::size_t>(bad) + 1) << "seed " << seed;
+    IdentifyOptions plain;
+    plain.robust_start = false;
+    flipped_without += RunId(s, d, plain).summary.rank != clean.rank;
+  }
+  std::cout << "rank decisions flipped by the corruption without the robust start: " << flipped_without
+            << " of 20\n";
 }
 
 TEST(Identify, OptionsAndSummaryDefaults) {
