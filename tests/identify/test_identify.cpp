@@ -265,9 +265,10 @@ Eigen::Matrix<double, 5, 1> IntrinsicsOf(const IdentifySummary& m) {
 
 bool Contains(const std::vector<int>& v, int x) { return std::find(v.begin(), v.end(), x) != v.end(); }
 
-// One observation pulled by Huber at bounded force among 2N = 966 residuals moves the
-// estimate by about 1/sqrt(2N) of one observation's share: well below a quarter of the clean
-// fit's standard deviation (the test's tolerance), far below the issue's 4.9 against 800.
+// The bad sample's observations (at most 3 of 483) are left out of the nonlinear stage, which
+// moves the estimate from the clean fit by about sqrt(3 / 483) = 0.08 of the clean fit's
+// standard deviation: the tolerance is 3 times that, a quarter of the standard deviation (the
+// issue's a_u = 4.9 against 800 is hundreds of them).
 constexpr double kStdFraction = 0.25;
 
 void ExpectCameraNear(const IdentifySummary& m, const IdentifySummary& clean) {
@@ -281,11 +282,11 @@ void ExpectCameraNear(const IdentifySummary& m, const IdentifySummary& clean) {
 
 TEST(Identify, OneGrossPixelOutlierKeepsTheRankAndTheCamera) {
   const Rig s = Akb();
-  IdentificationData d = MakePath(s, 7);
+  IdentificationData d = MakePath(s, 2, 0.1);  // the plain DLT then says rank 1
   const IdentifyResult clean = RunId(s, d);
   ASSERT_EQ(clean.summary.status, IdentifyStatus::kSuccess) << clean.summary.message;
   ASSERT_EQ(clean.summary.rank, 11);
-  ASSERT_LT(clean.summary.observability, 0.1);  // weakly conditioned, as in the issue
+  ASSERT_LT(clean.summary.observability, 0.2);  // weakly conditioned, as in the issue (0.027)
   d.pixels[80](0) += 140.0;  // issue 11: one u1 from ~459.5 to 600
   const IdentifyResult r = RunId(s, d);
   const IdentifySummary& m = r.summary;
@@ -306,9 +307,10 @@ TEST(Identify, OneGrossPixelOutlierKeepsTheRankAndTheCamera) {
 
 TEST(Identify, WrongJointReadingIsAnOutlierSample) {
   const Rig s = Akb();
-  IdentificationData d = MakePath(s, 7);
+  IdentificationData d = MakePath(s, 10, 0.1);  // the plain DLT then says rank 9
   const IdentifyResult clean = RunId(s, d);
-  d.q[80](1) = 0.0;  // issue 11: one q2 = 0 (about 0.04 rad off: every point ~20 px off)
+  ASSERT_EQ(clean.summary.status, IdentifyStatus::kSuccess) << clean.summary.message;
+  d.q[80](1) = 0.0;  // issue 11: one q2 = 0 (here 0.036 rad off)
   const IdentifyResult r = RunId(s, d);
   const IdentifySummary& m = r.summary;
   ASSERT_EQ(m.status, IdentifyStatus::kSuccess) << m.message;
