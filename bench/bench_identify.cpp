@@ -9,7 +9,7 @@
 
 namespace {
 
-uvs::IdentificationData MakeLog(const uvs::Scenario& s, int n) {
+uvs::IdentificationData MakeLog(const uvs::Scenario& s, int n, double outlier_fraction = 0.0) {
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(-0.3, 0.3);
   std::normal_distribution<double> g(0.0, 0.5);
@@ -20,6 +20,7 @@ uvs::IdentificationData MakeLog(const uvs::Scenario& s, int n) {
     for (int i = 0; i < 3; ++i) q(i) += u(rng);
     Eigen::VectorXd px = uvs::ProjectFeatures(s.robot, s.features, theta, q).xi;
     for (int i = 0; i < px.size(); ++i) px(i) += g(rng);
+    if (k % 100 < 100 * outlier_fraction) px(0) += 150.0;  // gross pixel outliers: the sampled robust start
     d.t.push_back(0.01 * k);
     d.q.push_back(q);
     d.pixels.push_back(px);
@@ -45,6 +46,26 @@ void BM_Identify100k(benchmark::State& state) {
   state.counters["iterations"] = r.summary.iterations;
 }
 BENCHMARK(BM_Identify100k)->Args({1, 1})->Args({2, 1})->Args({1, 0})->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// 1 % of the samples with a pixel 150 px off: the robust start samples (RANSAC + refits).
+void BM_Identify100kOutliers(benchmark::State& state) {
+  const uvs::Scenario s = uvs::LoadScenarioPreset("thesis-sim2");
+  const uvs::IdentificationData d = MakeLog(s, 100000, 0.01);
+  uvs::IdentifyOptions o;
+  o.num_threads = 2;
+  uvs::IdentifyResult r;
+  double lin = 0, all = 0;
+  for (auto _ : state) {
+    uvs::Identify(o, s.robot, s.features, d, s.camera.Theta(), &r);
+    lin += r.summary.linear_wall_time_s;
+    all += r.summary.wall_time_s;
+  }
+  state.counters["linear_ms"] = 1e3 * lin / state.iterations();
+  state.counters["total_ms"] = 1e3 * all / state.iterations();
+  state.counters["excluded"] = static_cast<double>(r.summary.excluded_samples.size());
+  state.counters["hypotheses"] = r.summary.start_hypotheses;
+}
+BENCHMARK(BM_Identify100kOutliers)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace
 

@@ -45,7 +45,7 @@ struct IdentifyOptions {
   double coplanar_tol = 1e-6;
   /// Robust start (identify/robust_start.hpp): unless the plain DLT fits every observation
   /// within 3 loss_scale, LMedS-RANSAC over samples (DLTs of start_subset_samples random
-  /// samples, 0: ceil(6/p) + 1, scored on at most start_score_samples evenly spread ones),
+  /// samples, 0: ceil(6/p) + 1, scored on at most start_score_samples random ones),
   /// then refits on the inlier samples (every point within max(3 loss_scale,
   /// start_noise_factor sigma), sigma from the median residual). The rank is decided on the
   /// inliers and the nonlinear stage starts there. false: the plain DLT, as before.

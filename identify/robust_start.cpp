@@ -149,36 +149,25 @@ RobustStartResult RobustStart(const RobustStartSettings& st, const StartObservat
   }
   res.sampled = true;
 
-  // Scoring set: evenly spread over the log.
-  std::vector<int> score;
-  if (N <= st.score_samples) {
-    score = all;
-  } else {
+  // Scoring set: a random subset (an evenly spaced one aliases with periodic corruption,
+  // e.g. every 100th sample bad), by a partial Fisher-Yates shuffle.
+  std::mt19937_64 rng(st.seed);
+  std::vector<int> score = all;
+  if (N > st.score_samples) {
     for (int a = 0; a < st.score_samples; ++a)
-      score.push_back(static_cast<int>(static_cast<long long>(a) * N / st.score_samples));
+      std::swap(score[a], score[a + static_cast<int>(rng() % static_cast<std::uint64_t>(N - a))]);
+    score.resize(st.score_samples);
+    std::sort(score.begin(), score.end());
   }
   const int s = std::min(N, st.subset_samples > 0 ? st.subset_samples : (6 + p - 1) / p + 1);
 
   // LMedS over random subsets of samples; the plain DLT is candidate 0.
-  std::mt19937_64 rng(st.seed);
   Vector12d best = theta_all;
   double best_score = MedianSq(obs, best, score, &buf);
   long long needed = st.max_hypotheses;
-  std::vector<int> subset;
-  while (res.hypotheses < st.max_hypotheses && (res.hypotheses < kMinHypotheses || res.hypotheses < needed)) {
-    subset.clear();
-    while (static_cast<int>(subset.size()) < s) {
-      const int j = static_cast<int>(rng() % static_cast<std::uint64_t>(N));  // portable, unlike <random>'s distributions
-      if (std::find(subset.begin(), subset.end(), j) == subset.end()) subset.push_back(j);
-    }
-    const Vector12d th = SubsetDlt(obs, subset);
-    ++res.hypotheses;
-    const double sc = MedianSq(obs, th, score, &buf);
-    if (!(sc < best_score)) continue;
-    best_score = sc;
-    best = th;
-    // Adaptive stop on the inlier fraction at the fixed threshold (an adaptive tau from a
-    // poor hypothesis would call nearly everything an inlier and stop too early).
+  // Adaptive stop on the inlier fraction at the fixed threshold (an adaptive tau from a poor
+  // hypothesis would call nearly everything an inlier and stop too early).
+  auto update_needed = [&]() {
     int in = 0;
     for (int j : score) {
       bool ok = true;
@@ -194,6 +183,22 @@ RobustStartResult RobustStart(const RobustStartSettings& st, const StartObservat
     } else if (w > 0.0) {
       needed = static_cast<long long>(std::ceil(std::log(1.0 - st.confidence) / std::log(1.0 - w)));
     }
+  };
+  update_needed();
+  std::vector<int> subset;
+  while (res.hypotheses < st.max_hypotheses && (res.hypotheses < kMinHypotheses || res.hypotheses < needed)) {
+    subset.clear();
+    while (static_cast<int>(subset.size()) < s) {
+      const int j = static_cast<int>(rng() % static_cast<std::uint64_t>(N));  // portable, unlike <random>'s distributions
+      if (std::find(subset.begin(), subset.end(), j) == subset.end()) subset.push_back(j);
+    }
+    const Vector12d th = SubsetDlt(obs, subset);
+    ++res.hypotheses;
+    const double sc = MedianSq(obs, th, score, &buf);
+    if (!(sc < best_score)) continue;
+    best_score = sc;
+    best = th;
+    update_needed();
   }
 
   // Local optimization on the scoring set: refit on the inliers until they no longer change.

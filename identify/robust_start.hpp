@@ -5,8 +5,8 @@
 // decided from it flips. Here samples (all p points of one instant) are the unit:
 //   1. if every observation is within min_threshold_px of the plain DLT, it is the start;
 //   2. else LMedS-RANSAC: hypotheses are DLTs on small random subsets of samples (seeded RNG),
-//      scored by the median squared reprojection error over an evenly spread scoring set of
-//      samples (no noise level needed; breakdown 50 % of the observations);
+//      scored by the median squared reprojection error over a random scoring set of samples
+//      (no noise level needed; breakdown 50 % of the observations); the plain DLT competes;
 //   3. the noise scale sigma = median |r| / 1.1774 (|r| of 2-D Gaussian pixel noise is Rayleigh)
 //      gives the threshold tau = max(min_threshold_px, noise_factor sigma); a sample is an
 //      inlier when all its points are within tau;
