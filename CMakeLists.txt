@@ -63,6 +63,7 @@ add_custom_command(
 add_library(uvs_io io/scenario_io.cpp io/atomic_file.cpp io/json_io.cpp io/csv_io.cpp io/output_dir.cpp
   io/sim_output.cpp io/log_io.cpp io/identify_output.cpp
   io/verify_output.cpp io/tune_io.cpp ${UVS_PRESETS_CPP})
+target_compile_definitions(uvs_io PRIVATE UVS_VERSION="${PROJECT_VERSION}")
 target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)
 
 # ---- reports: pages and figures from what the others wrote

@@ -6,6 +6,8 @@
 #include <optional>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <map>
 #include <unistd.h>
 #include <thread>
 #include <algorithm>
@@ -19,6 +21,8 @@
 #include "core/inspect.hpp"
 #include "io/atomic_file.hpp"
 #include "io/json_io.hpp"
+#include "io/json_util.hpp"
+#include "io/output_dir.hpp"
 #include "io/scenario_io.hpp"
 #include "io/identify_output.hpp"
 #include "io/log_io.hpp"
@@ -61,6 +65,15 @@ struct ScenarioSource {
   }
 };
 
+/// Floating-point flags: CLI11 reads "nan" and "inf" as numbers; none of ours means anything then.
+const CLI::Validator kFinite(
+    [](std::string& text) {
+      char* end = nullptr;
+      const double v = std::strtod(text.c_str(), &end);
+      return end != text.c_str() && std::isfinite(v) ? std::string() : "expected a finite number, found " + text;
+    },
+    "FINITE");
+
 /// "1,2,3" -> a vector of n numbers; InputError naming the flag otherwise.
 uvs::VectorNd ParseJointList(const std::string& flag, const std::string& text, int n) {
   std::vector<double> v;
@@ -76,6 +89,25 @@ uvs::VectorNd ParseJointList(const std::string& flag, const std::string& text, i
     throw uvs::InputError(flag, 0, "", std::to_string(n) + " comma-separated numbers (one per joint)",
                           std::to_string(v.size()) + " in \"" + text + "\"");
   return Eigen::Map<Eigen::VectorXd>(v.data(), n);
+}
+
+/// -o safety, before any work: the target may be replaced (a uvs output, or --force) and is
+/// not one of the command's input folders (which the output would replace).
+void CheckOutput(const std::string& out, bool force, const std::vector<std::string>& inputs = {}) {
+  if (out.empty()) return;
+  uvs::CheckOutputTarget(out, force);
+  const std::string resolved = uvs::ResolveOutputPath(out);
+  for (const std::string& in : inputs)
+    if (!in.empty() && uvs::ResolveOutputPath(in) == resolved)
+      throw uvs::InputError("-o " + out, 0, "", "an output folder that is not one of the inputs",
+                            "the input folder " + in);
+}
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
 }
 
 void PrintWarnings(const uvs::Scenario& s) {
@@ -100,7 +132,8 @@ int RunModel(const ScenarioSource& src, const std::string& q_text, const std::st
 }
 
 int RunSimulate(const ScenarioSource& src, const std::string& out, const std::string& jacobian,
-                bool verify) {
+                bool verify, bool force) {
+  CheckOutput(out, force);
   const uvs::Scenario s = src.Load();
   PrintWarnings(s);
   uvs::SimulationOptions options;
@@ -114,7 +147,7 @@ int RunSimulate(const ScenarioSource& src, const std::string& out, const std::st
     extra["verify"] = uvs::VerifyJson(s, result, report);
     std::cerr << uvs::VerifyTable(report);
   }
-  uvs::WriteSimulationOutput(out, s, result, extra);
+  uvs::WriteSimulationOutput(out, s, result, extra, force);
   std::cout << s.name << ": " << result.summary.BriefReport() << " -> " << out << "\n";
   const uvs::SimulationStatus st = result.summary.status;
   if (st == uvs::SimulationStatus::kStopped || st == uvs::SimulationStatus::kFailed) {
@@ -126,12 +159,14 @@ int RunSimulate(const ScenarioSource& src, const std::string& out, const std::st
 
 struct IdentifyArgs {
   std::string log, out, loss = "huber", compare;
+  bool force = false;
   ScenarioSource src;
   uvs::LogReadOptions read;
   uvs::IdentifyOptions options;
 };
 
 int RunIdentify(IdentifyArgs a) {
+  CheckOutput(a.out, a.force, {a.compare, std::filesystem::path(a.log).parent_path().string()});
   const uvs::Scenario s = a.src.Load(uvs::ScenarioNeeds::kRobotFeatures);
   PrintWarnings(s);
   uvs::LogReadReport report;
@@ -150,7 +185,7 @@ int RunIdentify(IdentifyArgs a) {
   for (const std::string& w : result.summary.warnings) std::cerr << "uvs: warning: " << w << "\n";
   uvs::WriteIdentificationOutput(a.out, result, report, truth, online,
                                  s.camera.has_image_size ? s.camera.width : 0,
-                                 s.camera.has_image_size ? s.camera.height : 0);
+                                 s.camera.has_image_size ? s.camera.height : 0, a.force);
   std::cout << a.log << ": " << result.summary.BriefReport() << " -> " << a.out << "\n";
   switch (result.summary.status) {
     case uvs::IdentifyStatus::kNotIdentifiable:
@@ -167,10 +202,12 @@ int RunIdentify(IdentifyArgs a) {
 struct VerifyArgs {
   ScenarioSource src;
   std::string trajectory, out;
+  bool force = false;
   uvs::VerifyOptions options;
 };
 
 int RunVerify(const VerifyArgs& a) {
+  CheckOutput(a.out, a.force, {a.trajectory});
   uvs::Scenario s;
   uvs::SimulationResult sim;
   if (!a.trajectory.empty()) {
@@ -186,101 +223,43 @@ int RunVerify(const VerifyArgs& a) {
   }
   uvs::VerifyReport report;
   uvs::Verify(a.options, s, sim, &report);
-  if (!a.out.empty()) uvs::WriteVerifyOutput(a.out, s, sim, report);
+  if (!a.out.empty()) uvs::WriteVerifyOutput(a.out, s, sim, report, a.force);
   std::cout << uvs::VerifyTable(report);
   return report.passed ? kDone : kCheckFailed;
 }
 
 struct TuneArgs {
   std::vector<std::string> files, presets, overrides, fix;
-  std::string out, resume, aggregate, algorithm, torque, velocity;
-  std::optional<int> samples, max_evals, threads, local_starts;
-  std::optional<unsigned> seed;
-  std::optional<double> perturb_intrinsics, perturb_rotation, horizon, max_time, image_margin, min_depth, decades,
-      global_fraction, local_xtol;
-  bool lyapunov = false, per_joint_kv = false;
+  std::string out, resume;
+  bool force = false;
+  /// The flags of uvs::TuneFields(): the text given, by key (only those given).
+  std::map<std::string, std::string> text;
+  std::map<std::string, CLI::Option*> given;
+  std::map<std::string, bool> flags;  ///< kBool fields
 };
 
-std::vector<double> ParseList(const std::string& flag, const std::string& text) {
-  std::vector<double> v;
-  std::string t = text;
-  for (char& c : t)
-    if (c == '[' || c == ']') c = ' ';
-  std::stringstream ss(t);
-  for (std::string item; std::getline(ss, item, ',');) {
-    char* end = nullptr;
-    const double x = std::strtod(item.c_str(), &end);
-    while (end && *end == ' ') ++end;
-    if (item.find_first_not_of(' ') == std::string::npos || *end != '\0' || !std::isfinite(x))
-      throw uvs::InputError(flag, 0, "", "comma-separated numbers", '"' + text + '"');
-    v.push_back(x);
-  }
-  return v;
+void ApplyTuneOption(const uvs::TuneField& f, const std::string& text, const std::string& where,
+                     uvs::TuneOptions* o) {
+  std::string expected;
+  if (!uvs::SetTuneOption(f, text, o, &expected)) throw uvs::InputError(where, 0, "", expected, '"' + text + '"');
 }
 
 // Options from the first scenario's [tune] table, then from the flags (which win).
 uvs::TuneOptions TuneOptionsFrom(const TuneArgs& a, const uvs::Scenario& s) {
   uvs::TuneOptions o;
-  const auto& t = s.tune;
-  auto num = [&](const char* key, auto* dst) {
-    if (t.count(key)) *dst = static_cast<std::decay_t<decltype(*dst)>>(ParseList(std::string("[tune] ") + key, t.at(key)).at(0));
-  };
-  auto unquote = [](std::string v) {
-    if (v.size() >= 2 && v.front() == '"') v = v.substr(1, v.size() - 2);
-    return v;
-  };
-  if (t.count("torque_limit")) o.torque_limit = ParseList("[tune] torque_limit", t.at("torque_limit"));
-  if (t.count("velocity_limit")) o.velocity_limit = ParseList("[tune] velocity_limit", t.at("velocity_limit"));
-  num("horizon", &o.horizon);
-  num("max_evals", &o.max_evals);
-  num("max_time", &o.max_time);
-  num("seed", &o.seed);
-  num("samples", &o.samples);
-  num("perturb_intrinsics", &o.perturb_intrinsics_pct);
-  num("perturb_rotation", &o.perturb_rotation_deg);
-  num("decades", &o.decades);
-  num("local_starts", &o.local_starts);
-  num("global_fraction", &o.global_fraction);
-  num("local_xtol", &o.local_xtol);
-  if (t.count("image_margin")) o.image_margin_px = ParseList("[tune] image_margin", t.at("image_margin")).at(0);
-  if (t.count("min_depth")) o.min_depth = ParseList("[tune] min_depth", t.at("min_depth")).at(0);
-  if (t.count("lyapunov")) o.lyapunov = t.at("lyapunov") == "true";
-  if (t.count("per_joint_kv")) o.per_joint_kv = t.at("per_joint_kv") == "true";
-  if (t.count("aggregate")) o.aggregate = unquote(t.at("aggregate")) == "max" ? uvs::TuneOptions::Aggregate::kMax
-                                                                                : uvs::TuneOptions::Aggregate::kMean;
-  std::vector<std::string> fix = a.fix;
-  if (t.count("fix")) fix.insert(fix.begin(), unquote(t.at("fix")));
-  std::string algorithm = a.algorithm.empty() && t.count("algorithm") ? unquote(t.at("algorithm")) : a.algorithm;
-  // flags
-  if (!a.torque.empty()) o.torque_limit = ParseList("--torque-limit", a.torque);
-  if (!a.velocity.empty()) o.velocity_limit = ParseList("--velocity-limit", a.velocity);
-  if (a.horizon) o.horizon = *a.horizon;
-  if (a.max_evals) o.max_evals = *a.max_evals;
-  if (a.max_time) o.max_time = *a.max_time;
-  if (a.seed) o.seed = *a.seed;
-  if (a.samples) o.samples = *a.samples;
-  if (a.threads) o.threads = *a.threads;
-  if (a.perturb_intrinsics) o.perturb_intrinsics_pct = *a.perturb_intrinsics;
-  if (a.perturb_rotation) o.perturb_rotation_deg = *a.perturb_rotation;
-  if (a.image_margin) o.image_margin_px = *a.image_margin;
-  if (a.min_depth) o.min_depth = *a.min_depth;
-  if (a.decades) o.decades = *a.decades;
-  if (a.local_starts) o.local_starts = *a.local_starts;
-  if (a.global_fraction) o.global_fraction = *a.global_fraction;
-  if (a.local_xtol) o.local_xtol = *a.local_xtol;
-  if (a.lyapunov) o.lyapunov = true;
-  if (a.per_joint_kv) o.per_joint_kv = true;
-  if (a.aggregate == "max") o.aggregate = uvs::TuneOptions::Aggregate::kMax;
-  if (a.aggregate == "mean") o.aggregate = uvs::TuneOptions::Aggregate::kMean;
-  for (const std::string& f : fix) {
-    const auto eq = f.find('=');
-    if (eq == std::string::npos) throw uvs::InputError("--fix", 0, "", "GAIN=VALUE (e.g. K2=0)", '"' + f + '"');
-    o.fixed[f.substr(0, eq)] = ParseList("--fix", f.substr(eq + 1)).at(0);
+  for (const auto& [key, text] : s.tune) {
+    const uvs::TuneField* f = uvs::FindTuneField(key);
+    if (!f) throw uvs::InputError(s.name, 0, "tune." + key, "a key of uvs::TuneFields()", "an unknown key");
+    ApplyTuneOption(*f, text, s.name + ": [tune] " + key, &o);
   }
-  if (!algorithm.empty()) {
-    const auto comma = algorithm.find(',');
-    o.global_algorithm = algorithm.substr(0, comma);
-    if (comma != std::string::npos) o.local_algorithm = algorithm.substr(comma + 1);
+  for (const uvs::TuneField& f : uvs::TuneFields()) {
+    if (f.kind == uvs::TuneField::kBool) {
+      if (a.flags.count(f.key) && a.flags.at(f.key)) ApplyTuneOption(f, "true", f.flag, &o);
+    } else if (f.kind == uvs::TuneField::kFix) {
+      for (const std::string& x : a.fix) ApplyTuneOption(f, x, f.flag, &o);
+    } else if (a.given.count(f.key) && a.given.at(f.key)->count() > 0) {
+      ApplyTuneOption(f, a.text.at(f.key), f.flag, &o);
+    }
   }
   const int n = s.robot.n();
   for (const auto* lim : {&o.torque_limit, &o.velocity_limit})
@@ -292,7 +271,47 @@ uvs::TuneOptions TuneOptionsFrom(const TuneArgs& a, const uvs::Scenario& s) {
   return o;
 }
 
+// The tune folder at the start of a run. A fresh run (-o) replaces a uvs output (or, with
+// --force, anything) by an empty folder with the marker; a resume checks the options the run
+// was started with. Both remove the results of an earlier run (tune.json, tuned.toml), so a
+// killed run never leaves results beside evaluations they do not describe.
+void PrepareTuneFolder(const TuneArgs& a, const std::string& dir, const nlohmann::json& run) {
+  namespace fs = std::filesystem;
+  const std::string options_path = dir + "/tune_options.json";
+  const std::string evaluations = dir + "/evaluations.csv";
+  std::error_code ec;
+  const bool fresh = a.resume.empty() || !fs::exists(dir);  // nothing to resume: a fresh run
+  uvs::CheckOutputTarget(dir, a.force, a.resume.empty() ? "-o" : "--resume");
+  if (fresh) {
+    if (fs::exists(dir) && !fs::is_directory(dir)) fs::remove(dir, ec);  // --force on a plain file
+    for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) fs::remove_all(e.path(), ec);
+    if (ec && ec != std::errc::no_such_file_or_directory)
+      throw std::runtime_error("cannot empty " + dir + ": " + ec.message());
+    fs::create_directories(dir);
+    uvs::WriteFileAtomic(dir + "/" + uvs::kOutputMarker, uvs::OutputMarker("tune"));
+  } else {
+    if (!fs::is_directory(dir)) throw uvs::InputError("--resume " + dir, 0, "", "a tune folder", "a file");
+    if (fs::exists(options_path)) {
+      nlohmann::json stored;
+      try {
+        stored = nlohmann::json::parse(Slurp(options_path));
+      } catch (const std::exception& e) {
+        throw uvs::InputError(options_path, 0, "", "a JSON file", e.what());
+      }
+      uvs::CheckTuneResume(options_path, stored, run);
+    } else if (fs::exists(evaluations) && fs::file_size(evaluations) > 0) {
+      throw uvs::InputError("--resume " + dir, 0, "", "a tune folder with tune_options.json (the options to check)",
+                            "evaluations.csv without it: start afresh with -o");
+    }
+    std::remove((dir + "/tune.json").c_str());
+    std::remove((dir + "/tuned.toml").c_str());
+  }
+  uvs::WriteFileAtomic(options_path, uvs::JsonFileText(run));
+}
+
 int RunTune(const TuneArgs& a) {
+  if (!a.resume.empty() && !a.out.empty())
+    throw uvs::InputError("uvs tune", 0, "", "-o DIR or --resume DIR", "both");
   std::vector<uvs::Scenario> scenarios;
   for (const std::string& f : a.files) scenarios.push_back(uvs::LoadScenarioFile(f, a.overrides));
   for (const std::string& p : a.presets) scenarios.push_back(uvs::LoadScenarioPreset(p, a.overrides));
@@ -304,16 +323,15 @@ int RunTune(const TuneArgs& a) {
   uvs::TuneOptions o = TuneOptionsFrom(a, scenarios[0]);
   const std::string dir = a.resume.empty() ? a.out : a.resume;
   if (dir.empty()) throw uvs::InputError("uvs tune", 0, "", "-o DIR or --resume DIR", "neither");
-  std::filesystem::create_directories(dir);
+  PrepareTuneFolder(a, dir, uvs::TuneRunJson(o, scenarios));
   const std::string log_path = dir + "/evaluations.csv";
   // The variables' count fixes the columns; runs = scenarios x samples.
   const int runs = static_cast<int>(scenarios.size()) * std::max(1, o.samples);
   int nvar = (o.fixed.count("Kp") ? 0 : 1) + (o.fixed.count("Kv") ? 0 : (o.per_joint_kv ? scenarios[0].robot.n() : 1)) +
              (o.fixed.count("K1") ? 0 : 1) + (o.fixed.count("K2") ? 0 : 1);
-  if (!a.resume.empty()) o.replay = uvs::ReadEvaluations(log_path, nvar);
-  else std::remove(log_path.c_str());
   std::vector<std::string> vars;
   for (int i = 0; i < nvar; ++i) vars.push_back("x" + std::to_string(i + 1));
+  if (!a.resume.empty()) o.replay = uvs::ReadEvaluations(log_path, vars, runs);
   uvs::EvaluationLog log(log_path, vars, runs);
   const bool tty = isatty(2);
   int lines = 0;
@@ -333,8 +351,9 @@ int RunTune(const TuneArgs& a) {
   tuned.gains = result.summary.best_gains;
   // The convergence time reported is over the horizon: the file reproduces it.
   if (o.horizon > 0) tuned.sim.duration = o.horizon;
+  // tune.json last: when it is there, the run finished and tuned.toml is its result.
   uvs::WriteFileAtomic(dir + "/tuned.toml", uvs::ScenarioToToml(tuned));
-  uvs::WriteFileAtomic(dir + "/tune.json", uvs::TuneJson(result, scenarios, o).dump(2) + "\n");
+  uvs::WriteFileAtomic(dir + "/tune.json", uvs::JsonFileText(uvs::TuneJson(result, scenarios, o)));
   std::cout << result.summary.BriefReport() << " -> " << dir << "\n";
   if (result.summary.status == uvs::TuneStatus::kInfeasible) {
     std::cerr << "uvs: " << result.summary.message << "\n";
@@ -343,9 +362,12 @@ int RunTune(const TuneArgs& a) {
   return kDone;
 }
 
-int RunReport(const std::vector<std::string>& dirs, const std::string& out) {
+int RunReport(const std::vector<std::string>& dirs, const std::string& out, bool force) {
+  CheckOutput(out, force, dirs);
   uvs::ReportSummary summary;
-  uvs::MakeReport(uvs::ReportOptions{}, dirs, out, &summary);
+  uvs::ReportOptions options;
+  options.force = force;
+  uvs::MakeReport(options, dirs, out, &summary);
   if (summary.status != uvs::ReportStatus::kSuccess) {
     std::cerr << "uvs: " << summary.message << "\n";
     return kRunStopped;
@@ -384,8 +406,9 @@ int main(int argc, char** argv) {
   CLI::App* simulate = app.add_subcommand(
       "simulate", "integrate the closed loop (CVODES) and write trajectory.csv, history.csv, summary.json, scenario.toml");
   sim_src.AddTo(simulate);
-  simulate->add_option("-o,--output", sim_out, "output folder (replaced atomically)")->required();
-  bool sim_verify = false;
+  simulate->add_option("-o,--output", sim_out, "output folder (replaced atomically; only a uvs output)")->required();
+  bool sim_verify = false, sim_force = false;
+  simulate->add_flag("--force", sim_force, "replace whatever is at the -o path, even if uvs did not write it");
   simulate->add_flag("--verify", sim_verify, "also run uvs verify and put its results in summary.json");
   simulate->add_option("--jacobian", sim_jacobian, "exact (autodiff) or CVODE difference quotients (fd)")
       ->check(CLI::IsMember({"autodiff", "fd"}));
@@ -398,14 +421,15 @@ int main(int argc, char** argv) {
   identify->add_option("--scenario", id.src.file, "scenario with [robot] and [features] ([camera]: ground truth)");
   identify->add_option("--preset", id.src.preset, "a built-in scenario for the robot and features");
   identify->add_option("--set", id.src.overrides, "override a scenario value: section.key=value");
-  identify->add_option("-o,--output", id.out, "output folder (replaced atomically)")->required();
+  identify->add_option("-o,--output", id.out, "output folder (replaced atomically; only a uvs output)")->required();
+  identify->add_flag("--force", id.force, "replace whatever is at the -o path, even if uvs did not write it");
   identify->add_option("--every", id.read.every, "use every N-th row")->check(CLI::PositiveNumber);
   identify->add_option("--max-samples", id.read.max_samples, "thin evenly to at most this many samples")
       ->check(CLI::NonNegativeNumber);
-  identify->add_option("--t-min", id.read.t_min, "time window start (s)");
-  identify->add_option("--t-max", id.read.t_max, "time window end (s)");
+  identify->add_option("--t-min", id.read.t_min, "time window start (s)")->check(kFinite);
+  identify->add_option("--t-max", id.read.t_max, "time window end (s)")->check(kFinite);
   identify->add_option("--loss", id.loss, "robust loss")->check(CLI::IsMember({"huber", "cauchy", "none"}));
-  identify->add_option("--loss-scale", id.options.loss_scale, "robust loss scale (px)")->check(CLI::PositiveNumber);
+  identify->add_option("--loss-scale", id.options.loss_scale, "robust loss scale (px)")->check(CLI::PositiveNumber & kFinite);
   identify->add_flag("--allow-rank-deficient", id.options.allow_rank_deficient,
                      "go on when rank Y < 11 (exit code 0 instead of 4)");
   identify->add_flag("--skip-bad-rows", id.read.skip_bad_rows, "skip, count and list bad rows");
@@ -418,9 +442,10 @@ int main(int argc, char** argv) {
   va.src.AddTo(verify);
   verify->add_option("--trajectory", va.trajectory, "a simulation output folder to check instead of running one");
   verify->add_option("-o,--output", va.out, "write verify.json and timeseries.csv here");
+  verify->add_flag("--force", va.force, "replace whatever is at the -o path, even if uvs did not write it");
   verify->add_flag("--strict", va.options.strict, "sampled/noisy/delayed runs: the identity and V's rise are checks");
-  verify->add_option("--margin", va.options.margin_px, "certificate: image border margin (px)");
-  verify->add_option("--min-depth", va.options.min_depth, "certificate: minimum depth (m)");
+  verify->add_option("--margin", va.options.margin_px, "certificate: image border margin (px)")->check(kFinite);
+  verify->add_option("--min-depth", va.options.min_depth, "certificate: minimum depth (m)")->check(kFinite);
   verify->add_option("--starts", va.options.starts, "certificate: multi-start count");
   verify->add_option("--seed", va.options.seed, "certificate: seed of the start grid");
   verify->add_flag("!--no-certificate", va.options.certificate, "skip the certified region");
@@ -432,33 +457,21 @@ int main(int argc, char** argv) {
   tune->add_option("--set", ta.overrides, "override a value in every scenario: section.key=value");
   tune->add_option("-o,--output", ta.out, "output folder: evaluations.csv, tuned.toml, tune.json");
   tune->add_option("--resume", ta.resume, "continue the run in this folder by replaying its evaluations.csv");
-  tune->add_option("--aggregate", ta.aggregate, "over scenarios and samples")->check(CLI::IsMember({"mean", "max"}));
-  tune->add_option("--samples", ta.samples, "perturbed initial estimates per scenario");
-  tune->add_option("--perturb-intrinsics", ta.perturb_intrinsics, "+- PCT on au, av, u0, v0");
-  tune->add_option("--perturb-rotation", ta.perturb_rotation, "a random rotation of up to DEG on R-hat");
-  tune->add_option("--torque-limit", ta.torque, "|tau_j| limits, N m (one, or one per joint)");
-  tune->add_option("--velocity-limit", ta.velocity, "|qdot_j| limits, rad/s");
-  tune->add_option("--image-margin", ta.image_margin, "features stay this many px inside the image");
-  tune->add_option("--min-depth", ta.min_depth, "minimum depth (m)");
-  tune->add_flag("--lyapunov", ta.lyapunov, "the Lyapunov identity check must pass");
-  tune->add_option("--horizon", ta.horizon, "simulated seconds per evaluation (default: the scenario's duration)");
-  tune->add_flag("--per-joint-kv", ta.per_joint_kv, "one Kv per joint");
-  tune->add_option("--fix", ta.fix, "pin a gain, e.g. --fix K2=0");
-  tune->add_option("--decades", ta.decades, "search box: start +- this many decades");
-  tune->add_option("--algorithm", ta.algorithm, "GLOBAL[,LOCAL], e.g. GN_CRS2_LM,LN_COBYLA or GN_ISRES,LN_BOBYQA");
-  tune->add_option("--max-evals", ta.max_evals, "evaluations over both stages");
-  tune->add_option("--global-fraction", ta.global_fraction, "share of --max-evals for the global stage (default 0.6)");
-  tune->add_option("--local-xtol", ta.local_xtol, "decades: a local run ends when its steps are this small (default 1e-3)");
-  tune->add_option("--local-starts", ta.local_starts, "local runs at most (default 0: as many as the evaluations allow)");
-  tune->add_option("--max-time", ta.max_time, "wall seconds");
-  tune->add_option("--seed", ta.seed, "seed of the global stage and of the perturbations");
-  tune->add_option("--threads", ta.threads, "parallel simulations per evaluation (default: all cores)");
+  tune->add_flag("--force", ta.force, "replace whatever is at the -o path, even if uvs did not write it");
+  // One flag per option of uvs::TuneFields() (the [tune] keys), checked by the same code.
+  for (const uvs::TuneField& f : uvs::TuneFields()) {
+    if (f.kind == uvs::TuneField::kBool) tune->add_flag(f.flag, ta.flags[f.key], f.help);
+    else if (f.kind == uvs::TuneField::kFix) tune->add_option(f.flag, ta.fix, f.help);
+    else ta.given[f.key] = tune->add_option(f.flag, ta.text[f.key], f.help);
+  }
 
   std::vector<std::string> report_dirs;
   std::string report_out;
   CLI::App* report = app.add_subcommand("report", "an HTML page and summary.md of simulate/verify/identify/tune outputs");
   report->add_option("dirs", report_dirs, "output folders (several: overlaid and compared)")->required();
   report->add_option("-o,--output", report_out, "report folder: index.html, summary.md, figures/")->required();
+  bool report_force = false;
+  report->add_flag("--force", report_force, "replace whatever is at the -o path, even if uvs did not write it");
 
   CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios");
 
@@ -471,11 +484,11 @@ int main(int argc, char** argv) {
 
   try {
     if (model->parsed()) return RunModel(model_src, q_text, dq_text, model_out);
-    if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian, sim_verify);
+    if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian, sim_verify, sim_force);
     if (verify->parsed()) return RunVerify(va);
     if (identify->parsed()) return RunIdentify(id);
     if (tune->parsed()) return RunTune(ta);
-    if (report->parsed()) return RunReport(report_dirs, report_out);
+    if (report->parsed()) return RunReport(report_dirs, report_out, report_force);
     if (presets->parsed()) return RunPresets();
   } catch (const uvs::InputError& e) {
     std::cerr << "uvs: error: " << e.what() << "\n";

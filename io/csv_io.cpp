@@ -61,11 +61,17 @@ CsvTable ReadCsvFile(const std::string& path, const std::vector<std::string>& te
     }
     if (line.empty()) continue;
     const std::vector<std::string> f = split(line);
+    // A short or long row (a cut last line) would be read past its end by every user.
+    if (f.size() != t.columns.size())
+      throw InputError(path, lineno, "", std::to_string(t.columns.size()) + " fields, as the header",
+                       std::to_string(f.size()) + " fields");
     std::vector<double> row(f.size());
     std::vector<std::string> text(text_index.size());
     for (std::size_t k = 0; k < text_index.size(); ++k)
       if (text_index[k] >= 0 && text_index[k] < static_cast<int>(f.size())) text[k] = f[text_index[k]];
     for (std::size_t i = 0; i < f.size(); ++i) {
+      if (f[i].find('\0') != std::string::npos)
+        throw InputError(path, lineno, t.columns[i], "a field without NUL bytes", "a NUL byte in \"" + f[i] + '"');
       const bool is_text = std::find(text_index.begin(), text_index.end(), static_cast<int>(i)) != text_index.end();
       if (f[i].empty() || is_text) {
         row[i] = std::numeric_limits<double>::quiet_NaN();
@@ -73,9 +79,7 @@ CsvTable ReadCsvFile(const std::string& path, const std::vector<std::string>& te
       }
       char* end = nullptr;
       row[i] = std::strtod(f[i].c_str(), &end);
-      if (*end != '\0')
-        throw InputError(path, lineno, i < t.columns.size() ? t.columns[i] : "", "a number",
-                         '"' + f[i] + '"');
+      if (*end != '\0') throw InputError(path, lineno, t.columns[i], "a number", '"' + f[i] + '"');
     }
     t.rows.push_back(std::move(row));
     t.text.push_back(std::move(text));

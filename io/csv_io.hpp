@@ -11,8 +11,9 @@ std::string FormatCsv(const std::vector<std::string>& columns,
                       const std::vector<std::vector<double>>& rows);
 
 /// A CSV file read as numbers. Empty fields read as NaN. Throws InputError (file, line,
-/// column) on a field that is not a number, except in `text_columns` (e.g. evaluations.csv's
-/// "stage"): those read as NaN in `rows` and keep their text in `text`.
+/// column) on a row whose field count is not the header's, a NUL byte in a field, or a field
+/// that is not a number, except in `text_columns` (e.g. evaluations.csv's "stage"): those
+/// read as NaN in `rows` and keep their text in `text`. Every row has columns.size() entries.
 struct CsvTable {
   std::vector<std::string> columns;
   std::vector<std::vector<double>> rows;

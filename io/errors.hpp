@@ -7,6 +7,19 @@
 
 namespace uvs {
 
+/// A value as an error message shows it: on one line, at most `max` characters (a longer one
+/// is cut and ends in "…"), so a 5 000-character value does not flood the terminal.
+inline std::string ShortenForMessage(std::string s, std::size_t max = 80) {
+  for (char& c : s)
+    if (c == '\n' || c == '\r' || c == '\0') c = ' ';
+  if (s.size() > max) {
+    std::size_t cut = max - 1;
+    while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xC0) == 0x80) --cut;  // not inside a UTF-8 sequence
+    s = s.substr(0, cut) + "\xE2\x80\xA6";
+  }
+  return s;
+}
+
 class InputError : public std::runtime_error {
  public:
   InputError(std::string file, int line, std::string key, std::string expected, std::string found)
@@ -31,7 +44,7 @@ class InputError : public std::runtime_error {
     s += ": ";
     if (!key.empty()) s += "key '" + key + "': ";
     s += "expected " + expected;
-    if (!found.empty()) s += ", found " + found;
+    if (!found.empty()) s += ", found " + ShortenForMessage(found);
     return s;
   }
 

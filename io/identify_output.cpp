@@ -128,9 +128,10 @@ std::string CameraYaml(const CameraDecomposition& cam, int width, int height) {
 
 void WriteIdentificationOutput(const std::string& dir, const IdentifyResult& r,
                                const LogReadReport& log, const std::optional<Vector12d>& truth,
-                               const std::optional<OnlineEstimate>& online, int width, int height) {
-  OutputDir out(dir);
-  out.Write("identification.json", IdentificationJson(r, log, truth, online).dump(2) + "\n");
+                               const std::optional<OnlineEstimate>& online, int width, int height,
+                               bool force) {
+  OutputDir out(dir, "identify", force);
+  out.Write("identification.json", JsonFileText(IdentificationJson(r, log, truth, online)));
   if (r.summary.status == IdentifyStatus::kSuccess || r.summary.status == IdentifyStatus::kNoConvergence) {
     out.Write("camera.yaml", CameraYaml(r.summary.camera, width, height));
     std::vector<std::vector<double>> rows;

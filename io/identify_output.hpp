@@ -31,6 +31,7 @@ std::string CameraYaml(const CameraDecomposition& cam, int width, int height);
 
 void WriteIdentificationOutput(const std::string& dir, const IdentifyResult& r,
                                const LogReadReport& log, const std::optional<Vector12d>& truth,
-                               const std::optional<OnlineEstimate>& online, int width, int height);
+                               const std::optional<OnlineEstimate>& online, int width, int height,
+                               bool force = false);
 
 }  // namespace uvs

@@ -27,7 +27,7 @@ std::string ModelSnapshotToJson(const ModelSnapshot& m) {
   j["xi"] = JsonArray(m.xi);
   j["xi_d"] = JsonArray(m.xi_d);
   j["desired_q"] = JsonArray(m.desired_q);
-  return j.dump(2) + "\n";
+  return JsonFileText(j);
 }
 
 }  // namespace uvs

@@ -11,6 +11,12 @@
 
 namespace uvs {
 
+/// A JSON file's text. Invalid UTF-8 (a name or a skipped log row with stray bytes) becomes
+/// U+FFFD instead of throwing when the file is written, after all the work.
+inline std::string JsonFileText(const nlohmann::json& j) {
+  return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+}
+
 inline nlohmann::json JsonNumber(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 template <class Derived> nlohmann::json JsonArray(const Eigen::MatrixBase<Derived>& v) {

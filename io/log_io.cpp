@@ -77,9 +77,9 @@ IdentificationData ReadIdentificationLog(const std::string& path, int n, int p,
       const std::string& s = f[col[k]];
       char* end = nullptr;
       v[k] = std::strtod(s.c_str(), &end);
-      if (s.empty() || *end != '\0' || !std::isfinite(v[k])) {
+      if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v[k])) {  // a NUL byte ends c_str early
         key = want[k];
-        bad = "a finite number in column '" + want[k] + "', found \"" + s + "\"";
+        bad = "a finite number in column '" + want[k] + "', found \"" + ShortenForMessage(s) + "\"";
       }
     }
     if (bad.empty() && v[0] < t_last) {

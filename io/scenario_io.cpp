@@ -1,5 +1,6 @@
 #include "io/scenario_io.hpp"
 
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -12,6 +13,7 @@
 
 #include "core/format.hpp"
 #include "io/presets_data.hpp"
+#include "io/tune_io.hpp"
 
 namespace uvs {
 namespace {
@@ -44,6 +46,10 @@ std::string Describe(const toml::node& n) {
 }
 
 std::string Num(double v) { return FormatSig(v, 6); }
+
+constexpr int kMaxImageSide = 1000000;                    // px, camera.image_size
+constexpr double kMinRtol = 1e-14, kMaxRtol = 1e-2;       // sim.rtol
+constexpr double kMaxAtol = 1e-2;                         // sim.atol, in (0, this]
 
 class Reader {
  public:
@@ -91,7 +97,9 @@ class Reader {
   double NumberOf(const toml::node& n, const std::string& key,
                   const std::string& expected = "a finite number") const {
     if (!n.is_number()) Fail(&n, key, expected, Describe(n));
-    const double v = n.value<double>().value();
+    // An integer beyond 2^53 has no exact double (toml++'s value<double>() is then empty):
+    // it reads as the nearest one, as a float literal would.
+    const double v = n.is_integer() ? static_cast<double>(n.value<long long>().value()) : n.value<double>().value();
     if (!std::isfinite(v)) Fail(&n, key, expected, Describe(n));
     return v;
   }
@@ -121,14 +129,25 @@ class Reader {
     return v;
   }
 
+  /// An integer in [min, max] (max defaults to INT_MAX: callers store an int), checked
+  /// before any conversion.
   long long Integer(const toml::table& t, const std::string& section, const char* key,
-                    long long def, long long min) const {
+                    long long def, long long min, long long max = INT_MAX) const {
     const toml::node* n = t.get(key);
-    const std::string expected = "an integer >= " + std::to_string(min);
+    const std::string expected = "an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]";
     if (!n) return def;
     if (!n->is_integer()) Fail(n, Join(section, key), expected, Describe(*n));
     const long long v = n->value<long long>().value();
-    if (v < min) Fail(n, Join(section, key), expected, std::to_string(v));
+    if (v < min || v > max) Fail(n, Join(section, key), expected, std::to_string(v));
+    return v;
+  }
+
+  /// A number in [lo, hi] (lo excluded when `open_lo`).
+  double InRange(const toml::table& t, const std::string& section, const char* key, double def, double lo,
+                 double hi, bool open_lo = false) const {
+    const std::string expected = std::string("a number in ") + (open_lo ? "(" : "[") + Num(lo) + ", " + Num(hi) + "]";
+    const double v = Number(t, section, key, def, expected);
+    if (!(open_lo ? v > lo : v >= lo) || !(v <= hi)) Fail(t.get(key), Join(section, key), expected, Num(v));
     return v;
   }
 
@@ -332,6 +351,23 @@ void ReadFeatures(const Reader& rd, const toml::table& t, Scenario* s) {
             std::to_string(P.rows()) + " points");
   s->features.points.clear();
   for (int i = 0; i < P.rows(); ++i) s->features.points.push_back(P.row(i).transpose());
+  // Coincident points add no information: with all of them at one place the image of one pose
+  // is a single point (theta is not identifiable from it, and the image error cannot fix more
+  // than 2 joints). The law still runs, so this is a warning, not an error (README).
+  int distinct = 0;
+  for (int i = 0; i < P.rows(); ++i) {
+    int same = -1;
+    for (int j = 0; j < i && same < 0; ++j)
+      if ((P.row(i) - P.row(j)).norm() <= 1e-12 * (1.0 + P.row(j).norm())) same = j;
+    if (same < 0) ++distinct;
+    else
+      s->warnings.push_back(rd.file() + ":" + std::to_string(n->source().begin.line) + ": features.points " +
+                            std::to_string(same + 1) + " and " + std::to_string(i + 1) + " coincide");
+  }
+  if (distinct < 3)
+    s->warnings.push_back(rd.file() + ": features.points: only " + std::to_string(distinct) +
+                          " distinct point(s): the projection is not identifiable from one pose and the "
+                          "image error constrains at most " + std::to_string(2 * distinct) + " joints");
 }
 
 void ReadIntrinsics(const Reader& rd, const toml::table& t, const std::string& sec, Intrinsics* k) {
@@ -353,8 +389,11 @@ void ReadCamera(const Reader& rd, const toml::table& t, Scenario* s) {
   c.t = rd.Vector(*tn, "camera.t", 3, "m");
   if (const toml::node* is = t.get("image_size")) {
     const Eigen::VectorXd v = rd.Vector(*is, "camera.image_size", 2, "[width, height] px");
-    if (!(v(0) >= 1 && v(1) >= 1) || v(0) != std::floor(v(0)) || v(1) != std::floor(v(1)))
-      rd.Fail(is, "camera.image_size", "two positive whole numbers [width, height]", Describe(*is));
+    // Checked before the conversion to int; no camera has a million pixels a side.
+    if (!(v(0) >= 1 && v(1) >= 1 && v(0) <= kMaxImageSide && v(1) <= kMaxImageSide) ||
+        v(0) != std::floor(v(0)) || v(1) != std::floor(v(1)))
+      rd.Fail(is, "camera.image_size",
+              "two whole numbers [width, height] in [1, " + std::to_string(kMaxImageSide) + "]", Describe(*is));
     c.has_image_size = true;
     c.width = static_cast<int>(v(0));
     c.height = static_cast<int>(v(1));
@@ -461,6 +500,8 @@ void ReadAdaptation(const Reader& rd, const toml::table* t, Scenario* s) {
   a.history = h == "current" ? HistoryMode::kCurrent
               : h == "recorded" ? HistoryMode::kRecorded : HistoryMode::kOffline;
   a.record_period = rd.Positive(*t, "adaptation", "record_period", 0.1);
+  // Range-checked as an int here; an upper bound on the history's size belongs to the run's
+  // resource limits (issue 11 item 5) and is checked there.
   a.record_max = static_cast<int>(rd.Integer(*t, "adaptation", "record_max", 20, 1));
   const toml::node* samples = t->get("samples");
   if (a.history == HistoryMode::kOffline && !samples)
@@ -505,8 +546,10 @@ void ReadSim(const Reader& rd, const toml::table* t, Scenario* s) {
   m.velocity = rd.Choice(*t, "sim", "velocity", "exact", {"exact", "difference"}) == "exact"
                    ? VelocitySource::kExact : VelocitySource::kDifference;
   m.delay_samples = static_cast<int>(rd.Integer(*t, "sim", "delay_samples", 0, 0));
-  m.rtol = rd.Positive(*t, "sim", "rtol", 1e-8);
-  m.atol = rd.Positive(*t, "sim", "atol", 1e-10);
+  // Tolerances that still mean an integration (README "Scenario limits"): rtol 1e5 ran thesis-sim2
+  // in 5 steps to a wrong end without a word.
+  m.rtol = rd.InRange(*t, "sim", "rtol", 1e-8, kMinRtol, kMaxRtol);
+  m.atol = rd.InRange(*t, "sim", "atol", 1e-10, 0.0, kMaxAtol, true);
   m.converged_px = rd.Positive(*t, "sim", "converged_px", 1.0);
   m.stop_on_convergence = rd.Bool(*t, "sim", "stop_on_convergence", false);
   if (m.joint_period > 0.0) {
@@ -527,7 +570,7 @@ void ReadNoise(const Reader& rd, const toml::table* t, Scenario* s) {
   rd.CheckKeys(*t, "noise", {"pixel_sigma", "quantize", "seed"});
   z.pixel_sigma = rd.NonNegative(*t, "noise", "pixel_sigma", 0.0);
   z.quantize = rd.Bool(*t, "noise", "quantize", false);
-  z.seed = static_cast<unsigned long long>(rd.Integer(*t, "noise", "seed", 1, 0));
+  z.seed = static_cast<unsigned long long>(rd.Integer(*t, "noise", "seed", 1, 0, LLONG_MAX));
   if ((z.pixel_sigma > 0.0 || z.quantize) && s->sim.mode == SimMode::kContinuous) {
     const char* k = z.pixel_sigma > 0.0 ? "pixel_sigma" : "quantize";
     rd.Fail(t->get(k), std::string("noise.") + k,
@@ -627,14 +670,18 @@ Scenario ParseScenario(const std::string& text, const std::string& source_name,
   ReadNoise(rd, rd.Table(root, "", "noise", false), &s);
   if (const toml::node* tune = root.get("tune")) {
     if (!tune->is_table()) rd.Fail(tune, "tune", "a table [tune]", Describe(*tune));
-    rd.CheckKeys(*tune->as_table(), "tune",
-                 {"torque_limit", "velocity_limit", "horizon", "max_evals", "max_time", "seed", "samples",
-                  "perturb_intrinsics", "perturb_rotation", "aggregate", "image_margin", "min_depth", "lyapunov",
-                  "fix", "algorithm", "per_joint_kv", "decades"});
+    std::set<std::string> keys;
+    for (const TuneField& f : TuneFields()) keys.insert(f.key);
+    rd.CheckKeys(*tune->as_table(), "tune", keys);
+    TuneOptions checked;  // each value checked here, where its line is known, as uvs tune reads it
     for (auto&& [k, v] : *tune->as_table()) {
       std::ostringstream os;
       v.visit([&os](auto&& x) { os << x; });
-      s.tune[std::string(k.str())] = os.str();
+      const std::string key(k.str());
+      std::string expected;
+      if (!SetTuneOption(*FindTuneField(key), os.str(), &checked, &expected))
+        rd.Fail(&v, "tune." + key, expected, Describe(v));
+      s.tune[key] = os.str();
     }
   }
 

@@ -1,6 +1,7 @@
 #include "io/sim_output.hpp"
 
 #include "io/csv_io.hpp"
+#include "io/json_util.hpp"
 #include "io/output_dir.hpp"
 #include "io/scenario_io.hpp"
 
@@ -38,8 +39,8 @@ nlohmann::json SummaryJson(const Scenario& s, const SimulationResult& r) {
 }
 
 void WriteSimulationOutput(const std::string& dir, const Scenario& s, const SimulationResult& r,
-                           const nlohmann::json& extra) {
-  OutputDir out(dir);
+                           const nlohmann::json& extra, bool force) {
+  OutputDir out(dir, "simulate", force);
   out.Write("trajectory.csv", FormatCsv(r.trajectory.columns, r.trajectory.rows));
   if (s.adaptation.history != HistoryMode::kCurrent) {
     const int n = s.robot.n(), p = s.features.p();
@@ -62,7 +63,7 @@ void WriteSimulationOutput(const std::string& dir, const Scenario& s, const Simu
   }
   nlohmann::json summary = SummaryJson(s, r);
   summary.update(extra);
-  out.Write("summary.json", summary.dump(2) + "\n");
+  out.Write("summary.json", JsonFileText(summary));
   out.Write("scenario.toml", ScenarioToToml(s));
   out.Commit();
 }

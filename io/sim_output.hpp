@@ -15,8 +15,8 @@ namespace uvs {
 nlohmann::json SummaryJson(const Scenario& s, const SimulationResult& r);
 
 /// Writes the whole folder atomically (see OutputDir). `extra` is merged into summary.json
-/// (e.g. verify results).
+/// (e.g. verify results). `force`: replace whatever is at `dir` (else only a uvs output).
 void WriteSimulationOutput(const std::string& dir, const Scenario& s, const SimulationResult& r,
-                           const nlohmann::json& extra = nlohmann::json::object());
+                           const nlohmann::json& extra = nlohmann::json::object(), bool force = false);
 
 }  // namespace uvs

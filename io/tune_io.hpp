@@ -1,5 +1,6 @@
 // Files of `uvs tune`: evaluations.csv (appended as each evaluation finishes, read back by
-// --resume), tune.json and tuned.toml.
+// --resume), tune_options.json (what the run was started with; a --resume must match it),
+// tune.json and tuned.toml (written at the end, each atomically; tune.json last).
 #pragma once
 
 #include <string>
@@ -12,7 +13,40 @@
 
 namespace uvs {
 
-/// Appends one evaluation to DIR/evaluations.csv (writing the header first when new).
+/// One option of `uvs tune`: the same list gives the keys of a scenario's [tune] table, the
+/// command-line flags and tune.json's "options" (and tune_options.json), so they cannot drift.
+struct TuneField {
+  enum Kind { kInteger, kNumber, kList, kBool, kText, kFix };
+  const char* key;   ///< [tune] key and JSON name, e.g. "max_evals"
+  const char* flag;  ///< e.g. "--max-evals"
+  Kind kind;
+  double min, max;   ///< kInteger/kNumber (kList: each entry): the accepted closed range
+  bool budget;       ///< a --resume may change it (the budget); any other option must match
+  const char* help;
+};
+const std::vector<TuneField>& TuneFields();
+const TuneField* FindTuneField(const std::string& key);  ///< nullptr when unknown
+
+/// Sets option `f` of `o` from `text`: a TOML value as the [tune] table holds it (strings in
+/// quotes, lists in brackets) or a flag's argument. A kFix text adds to o->fixed. Returns
+/// false with `*expected` (what a valid value is) when the text is not one.
+bool SetTuneOption(const TuneField& f, const std::string& text, TuneOptions* o, std::string* expected);
+
+/// Every field of TuneFields() with its value in `o`.
+nlohmann::json TuneOptionsJson(const TuneOptions& o);
+
+/// DIR/tune_options.json: the options and the scenarios (resolved TOML) a run started with.
+nlohmann::json TuneRunJson(const TuneOptions& o, const std::vector<Scenario>& scenarios);
+/// Throws InputError naming the first option (or scenario) of `now` that differs from
+/// `stored` (a tune_options.json read from `path`), budget options excepted.
+void CheckTuneResume(const std::string& path, const nlohmann::json& stored, const nlohmann::json& now);
+
+/// The header of evaluations.csv for these variables and runs.
+std::string EvaluationHeader(const std::vector<std::string>& variables, int runs);
+
+/// Appends one evaluation to DIR/evaluations.csv (writing the header first when new). A last
+/// line cut by a killed run (no newline at its end) is dropped first, so appends start on a
+/// line of their own. Every append is checked: a write error (a full disk) throws at once.
 class EvaluationLog {
  public:
   EvaluationLog(const std::string& path, const std::vector<std::string>& variables, int runs);
@@ -24,8 +58,12 @@ class EvaluationLog {
   int runs_;
 };
 
-/// The rows of an evaluations.csv as TuneOptions::replay wants them (InputError when malformed).
-std::vector<std::vector<double>> ReadEvaluations(const std::string& path, int variables);
+/// The rows of an evaluations.csv as TuneOptions::replay wants them. The header must be
+/// EvaluationHeader(variables, runs) and every complete row must have its field count
+/// (InputError with the line otherwise); a last line without its newline (cut by a kill) is
+/// ignored, to be evaluated again.
+std::vector<std::vector<double>> ReadEvaluations(const std::string& path, const std::vector<std::string>& variables,
+                                                 int runs);
 
 nlohmann::json TuneJson(const TuneResult& r, const std::vector<Scenario>& scenarios, const TuneOptions& o);
 

@@ -83,9 +83,9 @@ std::string VerifyTable(const VerifyReport& r) {
 }
 
 void WriteVerifyOutput(const std::string& dir, const Scenario& s, const SimulationResult& sim,
-                       const VerifyReport& r) {
-  OutputDir out(dir);
-  out.Write("verify.json", VerifyJson(s, sim, r).dump(2) + "\n");
+                       const VerifyReport& r, bool force) {
+  OutputDir out(dir, "verify", force);
+  out.Write("verify.json", JsonFileText(VerifyJson(s, sim, r)));
   out.Write("timeseries.csv", FormatCsv(r.timeseries.columns, r.timeseries.rows));
   out.Commit();
 }

@@ -15,7 +15,7 @@ namespace uvs {
 nlohmann::json VerifyJson(const Scenario& s, const SimulationResult& sim, const VerifyReport& r);
 std::string VerifyTable(const VerifyReport& r);  ///< one line per check, then diagnosis and certificate
 void WriteVerifyOutput(const std::string& dir, const Scenario& s, const SimulationResult& sim,
-                       const VerifyReport& r);
+                       const VerifyReport& r, bool force = false);
 
 /// A simulation folder read back: scenario.toml, trajectory.csv and (if present) history.csv.
 struct StoredSimulation {

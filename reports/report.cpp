@@ -179,7 +179,7 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
   std::vector<Run> runs;
   for (const std::string& d : dirs) runs.push_back(LoadRun(d));
 
-  OutputDir od(out);
+  OutputDir od(out, "report", options.force);
   fs::create_directory(od.Path("figures"));
   const std::string fig_dir = od.Path("figures");
   std::vector<Figure> figures;

@@ -12,6 +12,7 @@ namespace uvs {
 struct ReportOptions {
   std::string gnuplot = "gnuplot";  ///< the gnuplot executable
   int width = 720, height = 380;    ///< px of every figure
+  bool force = false;               ///< replace whatever is at the output path (else only a uvs output)
   bool IsValid(std::string* why) const;
 };
 

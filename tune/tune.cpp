@@ -434,6 +434,8 @@ bool TuneOptions::IsValid(std::string* why) const {
     return false;
   };
   if (samples < 0) return fail("samples must be >= 0");
+  if (!(horizon >= 0) || !std::isfinite(horizon)) return fail("horizon must be a finite number >= 0 (0: the scenario's duration)");
+  if (!(max_time >= 0) || !std::isfinite(max_time)) return fail("max_time must be a finite number >= 0");
   if (max_evals < 1) return fail("max_evals must be >= 1");
   if (!(decades > 0)) return fail("decades must be > 0");
   if (!(global_fraction >= 0 && global_fraction <= 1)) return fail("global_fraction must be in [0, 1]");

@@ -1,0 +1,177 @@
+// Hostile but ordinary input (issue 11): every integer key range-checked before its conversion,
+// a float key given a huge integer, tolerances that still mean an integration, [tune] values
+// checked where their line is known, CSV rows of the wrong length or with NUL bytes.
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include "io/csv_io.hpp"
+#include "io/errors.hpp"
+#include "io/log_io.hpp"
+#include "io/scenario_io.hpp"
+
+namespace uvs {
+namespace {
+
+// The InputError of loading thesis-sim2 with one --set override (its message), or "" when it loads.
+std::string ErrorOf(const std::string& set) {
+  try {
+    LoadScenarioPreset("thesis-sim2", {set});
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(InputLimits, IntegerKeysAreRangeCheckedBeforeConversion) {
+  // 2^32 truncated to int 0 (then erase(begin() - 1): a segfault); 2^31 ran as no delay.
+  for (const char* set : {"adaptation.record_max=4294967296", "adaptation.record_max=0", "adaptation.record_max=-1",
+                          "adaptation.record_max=2.5", "sim.delay_samples=2147483648", "sim.delay_samples=-1",
+                          "noise.seed=-1"}) {
+    const std::string key = std::string(set).substr(0, std::string(set).find('='));
+    const std::string err = ErrorOf(set);
+    EXPECT_NE(err.find("key '" + key + "'"), std::string::npos) << set << ": " << err;
+    EXPECT_NE(err.find("an integer in ["), std::string::npos) << set << ": " << err;
+  }
+  EXPECT_EQ(ErrorOf("adaptation.record_max=2147483647"), "");
+  EXPECT_EQ(ErrorOf("sim.delay_samples=3"), "");
+  EXPECT_EQ(LoadScenarioPreset("thesis-sim2", {"sim.delay_samples=3"}).sim.delay_samples, 3);
+}
+
+TEST(InputLimits, ImageSizeIsCheckedBeforeConversion) {
+  // 3e9 was float -> int UB, then a false "outside the image".
+  for (const char* set : {"camera.image_size=[3e9, 480]", "camera.image_size=[640, 4294967296]",
+                          "camera.image_size=[640.5, 480]", "camera.image_size=[0, 480]"}) {
+    const std::string err = ErrorOf(set);
+    EXPECT_NE(err.find("key 'camera.image_size'"), std::string::npos) << set << ": " << err;
+  }
+  const Scenario s = LoadScenarioPreset("thesis-sim2", {"camera.image_size=[1000000, 480]"});
+  EXPECT_EQ(s.camera.width, 1000000);
+}
+
+TEST(InputLimits, HugeIntegerForAFloatKeyReadsAsAFloat) {
+  // 2^53 + 1 has no double: toml++'s value<double>() is empty ("bad optional access").
+  const Scenario s = LoadScenarioPreset("thesis-sim2", {"gains.K1=9007199254740993"});
+  EXPECT_EQ(s.gains.K1, 9007199254740992.0);
+  const std::string err = ErrorOf("gains.Kp=-9007199254740993");
+  EXPECT_NE(err.find("key 'gains.Kp'"), std::string::npos) << err;
+}
+
+TEST(InputLimits, ToleranceBounds) {
+  for (const char* set : {"sim.rtol=1e5", "sim.rtol=1e-15", "sim.rtol=0.05", "sim.atol=1e3", "sim.atol=0"}) {
+    const std::string key = std::string(set).substr(0, std::string(set).find('='));
+    const std::string err = ErrorOf(set);
+    EXPECT_NE(err.find("key '" + key + "'"), std::string::npos) << set << ": " << err;
+    EXPECT_NE(err.find("a number in "), std::string::npos) << set << ": " << err;
+  }
+  EXPECT_EQ(ErrorOf("sim.rtol=1e-14"), "");
+  EXPECT_EQ(ErrorOf("sim.rtol=1e-2"), "");
+  EXPECT_EQ(ErrorOf("sim.atol=1e-2"), "");
+}
+
+TEST(InputLimits, TuneTableValuesAreCheckedWithTheirLine) {
+  std::string text;
+  for (const PresetInfo& p : ScenarioPresets())
+    if (p.name == "thesis-sim2") text = p.text;
+  ASSERT_FALSE(text.empty());
+  // The keys uvs tune reads from its flags are [tune] keys too (issue 12: these three were unknown).
+  const Scenario ok = ParseScenario(text + "\n[tune]\nlocal_starts = 2\nglobal_fraction = 0.5\nlocal_xtol = 1e-4\n"
+                                           "max_evals = 30\nseed = 4294967295\nfix = \"K2=0\"\n",
+                                    "t.toml");
+  EXPECT_EQ(ok.tune.at("local_starts"), "2");
+  struct Bad {
+    const char* line;
+    const char* key;
+  } bad[] = {{"max_evals = 1e30", "tune.max_evals"}, {"max_evals = 4294967296", "tune.max_evals"},
+             {"seed = -1", "tune.seed"},             {"horizon = -5", "tune.horizon"},
+             {"samples = 1.5", "tune.samples"},      {"fix = \"K2=\"", "tune.fix"},
+             {"lyapunov = 1", "tune.lyapunov"},      {"aggregate = \"median\"", "tune.aggregate"},
+             {"global_fraction = 2", "tune.global_fraction"}};
+  for (const Bad& b : bad) {
+    const std::string file = text + "\n[tune]\n" + b.line + "\n";
+    const int line = static_cast<int>(std::count(file.begin(), file.end(), '\n'));  // the last line
+    try {
+      ParseScenario(file, "t.toml");
+      ADD_FAILURE() << b.line << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.key(), b.key) << e.what();
+      EXPECT_EQ(e.line(), line) << e.what();
+    }
+  }
+}
+
+TEST(InputLimits, CoincidentPointsWarn) {
+  const Scenario s = LoadScenarioPreset(
+      "thesis-sim2", {"features.points=[[0.01, 0.02, 0.03], [0.01, 0.02, 0.03], [0.01, 0.02, 0.03]]"});
+  ASSERT_EQ(s.warnings.size(), 3u);
+  EXPECT_NE(s.warnings[0].find("features.points 1 and 2 coincide"), std::string::npos) << s.warnings[0];
+  EXPECT_NE(s.warnings[2].find("only 1 distinct point"), std::string::npos) << s.warnings[2];
+  EXPECT_TRUE(LoadScenarioPreset("thesis-sim2").warnings.empty());
+}
+
+TEST(InputLimits, LongValuesAreCutInMessages) {
+  const std::string err = ErrorOf("sim.mode=" + std::string(5000, 'x'));
+  EXPECT_NE(err.find("key 'sim.mode'"), std::string::npos) << err.substr(0, 300);
+  EXPECT_LT(err.size(), 400u) << err.substr(0, 300);
+  EXPECT_NE(err.find("\xE2\x80\xA6"), std::string::npos) << err;
+}
+
+std::string WriteTemp(const std::string& text) {
+  char name[] = "/tmp/uvs_limits_XXXXXX";
+  const int fd = mkstemp(name);
+  EXPECT_GE(fd, 0);
+  close(fd);
+  std::ofstream(name, std::ios::binary) << text;
+  return name;
+}
+
+TEST(CsvRead, EveryRowHasTheHeadersFieldCount) {
+  // A cut last row ("80.01,1.6") was read past its end by identify --compare, verify, report.
+  const std::string path = WriteTemp("t,q1,q2\n0,1,2\n0.1,1,2\n80.01,1.6\n");
+  try {
+    ReadCsvFile(path);
+    ADD_FAILURE() << "a short row was accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), 4) << e.what();
+    EXPECT_NE(std::string(e.what()).find("3 fields"), std::string::npos) << e.what();
+  }
+  const std::string longer = WriteTemp("t,q1\n0,1\n0.1,1,2\n");
+  EXPECT_THROW(ReadCsvFile(longer), InputError);
+  const CsvTable t = ReadCsvFile(WriteTemp("t,q1\n0,1\n0.1,\n"));  // an empty last field is NaN, not short
+  ASSERT_EQ(t.rows.size(), 2u);
+  EXPECT_TRUE(std::isnan(t.rows[1][1]));
+  std::remove(path.c_str());
+  std::remove(longer.c_str());
+}
+
+TEST(CsvRead, NulBytesInFieldsAreRejected) {
+  // "457.43\0garbage" read as 457.43, a lone "\0" as 0.
+  for (const std::string field : {std::string("457.43\0garbage", 14), std::string("\0", 1)}) {
+    const std::string path = WriteTemp("t,u1\n0," + field + "\n");
+    try {
+      ReadCsvFile(path);
+      ADD_FAILURE() << "a NUL byte was accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.line(), 2) << e.what();
+      EXPECT_EQ(e.key(), "u1") << e.what();
+    }
+    LogReadReport rep;
+    const std::string log = WriteTemp("t,q1,u1,v1\n0,1," + field + ",2\n");
+    try {
+      ReadIdentificationLog(log, 1, 1, LogReadOptions{}, &rep);
+      ADD_FAILURE() << "a NUL byte was accepted in a log";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.line(), 2) << e.what();
+      EXPECT_EQ(e.key(), "u1") << e.what();
+    }
+    std::remove(path.c_str());
+    std::remove(log.c_str());
+  }
+}
+
+}  // namespace
+}  // namespace uvs
