@@ -25,11 +25,18 @@ struct CommandResult {
 
 std::string TempDir() { return uvs::TempDir("uvs_safety_"); }
 
+// The executable under test; UVS_TEST_EXE runs these tests against another build (e.g. the
+// one before a fix, to see them fail).
+std::string Exe() {
+  const char* e = std::getenv("UVS_TEST_EXE");
+  return e && *e ? e : UVS_EXE;
+}
+
 // Runs `uvs ARGS` through the shell, `prefix` first (e.g. a ulimit).
 CommandResult Uvs(const std::string& args, const std::string& prefix = "") {
   static const std::string dir = TempDir();
   const std::string out = dir + "/stdout", err = dir + "/stderr";
-  const std::string cmd = prefix + std::string(UVS_EXE) + " " + args + " >" + out + " 2>" + err;
+  const std::string cmd = prefix + Exe() + " " + args + " >" + out + " 2>" + err;
   const int status = std::system(cmd.c_str());  // /bin/sh -c
   CommandResult r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -55,6 +62,11 @@ void ExpectUsersFolderKept(const std::string& dir) {
 }
 
 const char* kQuickSim = "simulate --preset thesis-sim2 --set sim.duration=0.5";
+// A target near the start: the runs converge within the 6 s horizon (exit 0, not 5).
+const std::string kTune =
+    "tune --preset thesis-sim2 --set \"task.desired_q=[1.52, 0.0, 0.25]\" --set sim.duration=6 "
+    "--set sim.converged_px=2 --seed 3";
+const std::string kTune6 = kTune + " --max-evals 6";
 
 // Every verb that writes a folder, with its inputs made in `base` (a simulation in base/sim).
 std::vector<std::string> FolderCommands(const std::string& base) {
@@ -97,7 +109,7 @@ TEST(CliOutput, ForceReplacesAndTheMarkerLetsUvsReplaceItsOwn) {
   EXPECT_EQ(Uvs(std::string(kQuickSim) + " --force -o " + base + "/file").code, 0);
   EXPECT_TRUE(fs::exists(base + "/file/summary.json"));
   // Another verb may replace a uvs output; the tune folder gets the marker too.
-  ASSERT_EQ(Uvs("tune --preset thesis-sim2 --set sim.duration=0.5 --max-evals 1 -o " + base + "/out").code, 0);
+  ASSERT_EQ(Uvs(kTune + " --max-evals 1 -o " + base + "/out").code, 0);
   EXPECT_EQ(Slurp(base + "/out/.uvs-output").rfind("uvs tune ", 0), 0u);
   EXPECT_FALSE(fs::exists(base + "/out/summary.json")) << "a fresh tune folder holds only the tune's files";
   fs::remove_all(base);
@@ -188,8 +200,12 @@ TEST(CliJson, InvalidUtf8InASkippedRowDoesNotLoseTheRun) {
   const std::string base = TempDir();
   ASSERT_EQ(Uvs("simulate --preset thesis-sim2 --set sim.duration=2 -o " + base + "/sim").code, 0);
   std::string log = Slurp(base + "/sim/trajectory.csv");
-  const auto second = log.find('\n', log.find('\n') + 1) + 1;  // after the first data row
-  log.insert(second, "0.001,\xff\xfe,bad\n");
+  // A copy of the first data row with stray bytes (not UTF-8) as q1: skipped, and quoted in the list.
+  const auto first = log.find('\n') + 1, second = log.find('\n', first) + 1;
+  std::string row = log.substr(first, second - first);
+  const auto c1 = row.find(','), c2 = row.find(',', c1 + 1);
+  row.replace(c1 + 1, c2 - c1 - 1, "\xff\xfe");
+  log.insert(second, row);
   Put(base + "/log.csv", log);
   const CommandResult r = Uvs("identify " + base + "/log.csv --preset thesis-sim2 --skip-bad-rows -o " + base + "/id");
   EXPECT_EQ(r.code, 0) << r.err;  // was 3: the JSON writer threw at the end
@@ -199,17 +215,16 @@ TEST(CliJson, InvalidUtf8InASkippedRowDoesNotLoseTheRun) {
 
 // tune resume: the options are stored and checked, a cut line is dropped, write errors are
 // noticed at once, results of an earlier run never sit beside a new run's evaluations.
-const char* kTune = "tune --preset thesis-sim2 --set sim.duration=2 --max-evals 6 --horizon 2 --seed 3";
 
 int Fields(const std::string& line) { return 1 + static_cast<int>(std::count(line.begin(), line.end(), ',')); }
 
 TEST(CliTuneResume, RefusesOtherOptionsOrScenarios) {
   const std::string dir = TempDir() + "/t";
-  ASSERT_EQ(Uvs(std::string(kTune) + " -o " + dir).code, 0);
-  const CommandResult h = Uvs(std::string(kTune) + " --horizon 3 --resume " + dir);
+  ASSERT_EQ(Uvs(kTune6 + " -o " + dir).code, 0);
+  const CommandResult h = Uvs(kTune6 + " --horizon 7 --resume " + dir);
   EXPECT_EQ(h.code, 2) << h.err;
   EXPECT_NE(h.err.find("key 'horizon'"), std::string::npos) << h.err;
-  const CommandResult s = Uvs(std::string(kTune) + " --set gains.K1=0.05 --resume " + dir);
+  const CommandResult s = Uvs(kTune6 + " --set gains.K1=0.05 --resume " + dir);
   EXPECT_EQ(s.code, 2) << s.err;
   EXPECT_NE(s.err.find("scenario 1 differs"), std::string::npos) << s.err;
   EXPECT_TRUE(fs::exists(dir + "/tune.json")) << "a refused resume removes nothing";
@@ -223,14 +238,14 @@ TEST(CliTuneResume, RefusesOtherOptionsOrScenarios) {
 
 TEST(CliTuneResume, DropsACutLastLine) {
   const std::string dir = TempDir() + "/t";
-  ASSERT_EQ(Uvs(std::string(kTune) + " -o " + dir).code, 0);
+  ASSERT_EQ(Uvs(kTune6 + " -o " + dir).code, 0);
   std::string ev = Slurp(dir + "/evaluations.csv");
   const int complete = static_cast<int>(std::count(ev.begin(), ev.end(), '\n')) - 1;
   ASSERT_GE(complete, 3);
   ev.resize(ev.size() - 10);  // the last line cut by a kill
   Put(dir + "/evaluations.csv", ev);
   for (int k = 0; k < 2; ++k) {  // every later resume works too
-    const CommandResult r = Uvs(std::string(kTune) + " --resume " + dir);
+    const CommandResult r = Uvs(kTune6 + " --resume " + dir);
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_NE(r.out.find("(" + std::to_string(complete - 1 + k) + " replayed"), std::string::npos)
         << "resume " << k << ": " << r.out;
@@ -261,10 +276,10 @@ TEST(CliTuneResume, AWriteErrorStopsTheRunAtOnce) {
 
 TEST(CliTuneResume, AKilledRunLeavesNoOlderResults) {
   const std::string dir = TempDir() + "/t";
-  ASSERT_EQ(Uvs(std::string(kTune) + " -o " + dir).code, 0);
+  ASSERT_EQ(Uvs(kTune6 + " -o " + dir).code, 0);
   ASSERT_TRUE(fs::exists(dir + "/tune.json"));
   // A fresh run in the same folder, killed at once: the older tune.json must not sit beside it.
-  std::system(("timeout -s KILL 0.3 " + std::string(UVS_EXE) + " " + kTune + " --max-evals 200 -o " + dir +
+  std::system(("timeout -s KILL 0.3 " + Exe() + " " + kTune + " --max-evals 200 -o " + dir +
                " >/dev/null 2>&1").c_str());
   EXPECT_FALSE(fs::exists(dir + "/tune.json"));
   EXPECT_FALSE(fs::exists(dir + "/tuned.toml"));
@@ -272,7 +287,7 @@ TEST(CliTuneResume, AKilledRunLeavesNoOlderResults) {
   Put(dir + "/../s.toml", Slurp(std::string(UVS_SOURCE_DIR) + "/scenarios/thesis-sim2.toml") +
                               "\n[tune]\nlocal_starts = 1\nglobal_fraction = 0.5\nlocal_xtol = 0.01\nmax_evals = 3\n");
   const CommandResult t = Uvs("tune " + dir + "/../s.toml --set sim.duration=1 -o " + dir + "/../table");
-  EXPECT_EQ(t.code, 0) << t.err;
+  EXPECT_EQ(t.code, 5) << t.err;  // read and run; 1 s is too short to converge (exit 5, tune.json written)
   EXPECT_NE(Slurp(dir + "/../table/tune.json").find("\"local_starts\": 1"), std::string::npos);
   fs::remove_all(fs::path(dir).parent_path());
 }
