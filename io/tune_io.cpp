@@ -373,7 +373,7 @@ bool SetTuneOption(const TuneField& f, const std::string& text, TuneOptions* o, 
 
 nlohmann::json TuneOptionsJson(const TuneOptions& o) {
   nlohmann::json j = nlohmann::json::object();
-  TuneOptions& m = const_cast<TuneOptions&>(o);  // AccessOf only reads here
+  TuneOptions m = o;  // AccessOf gives writable pointers; read them from a copy
   for (const TuneField& f : TuneFields()) {
     const std::string key = f.key;
     const Access a = AccessOf(key, &m);

@@ -150,7 +150,7 @@ TEST(CsvRead, EveryRowHasTheHeadersFieldCount) {
 
 TEST(CsvRead, NulBytesInFieldsAreRejected) {
   // "457.43\0garbage" read as 457.43, a lone "\0" as 0.
-  for (const std::string field : {std::string("457.43\0garbage", 14), std::string("\0", 1)}) {
+  for (const std::string& field : {std::string("457.43\0garbage", 14), std::string("\0", 1)}) {
     const std::string path = WriteTemp("t,u1\n0," + field + "\n");
     try {
       ReadCsvFile(path);
