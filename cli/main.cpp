@@ -461,8 +461,13 @@ int main(int argc, char** argv) {
   // One flag per option of uvs::TuneFields() (the [tune] keys), checked by the same code.
   for (const uvs::TuneField& f : uvs::TuneFields()) {
     if (f.kind == uvs::TuneField::kBool) tune->add_flag(f.flag, ta.flags[f.key], f.help);
-    else if (f.kind == uvs::TuneField::kFix) tune->add_option(f.flag, ta.fix, f.help);
-    else ta.given[f.key] = tune->add_option(f.flag, ta.text[f.key], f.help);
+    else if (f.kind == uvs::TuneField::kFix) tune->add_option(f.flag, ta.fix, f.help)->type_name("GAIN=VALUE");
+    else
+      ta.given[f.key] = tune->add_option(f.flag, ta.text[f.key], f.help)
+                            ->type_name(f.kind == uvs::TuneField::kInteger  ? "INT"
+                                        : f.kind == uvs::TuneField::kNumber ? "NUMBER"
+                                        : f.kind == uvs::TuneField::kList   ? "N1,N2,.."
+                                                                            : "TEXT");
   }
 
   std::vector<std::string> report_dirs;
