@@ -1,11 +1,13 @@
 // The uvs executable against a hostile but ordinary user (issue 11): -o never destroys what
 // uvs did not write, cut CSV rows are bad input, tune resume is checked, bad flags are refused.
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -278,9 +280,20 @@ TEST(CliTuneResume, AKilledRunLeavesNoOlderResults) {
   const std::string dir = TempDir() + "/t";
   ASSERT_EQ(Uvs(kTune6 + " -o " + dir).code, 0);
   ASSERT_TRUE(fs::exists(dir + "/tune.json"));
-  // A fresh run in the same folder, killed at once: the older tune.json must not sit beside it.
-  std::system(("timeout -s KILL 0.3 " + Exe() + " " + kTune + " --max-evals 200 -o " + dir +
-               " >/dev/null 2>&1").c_str());
+  // A fresh run in the same folder, killed once it has started evaluating (its
+  // evaluations.csv outgrew the older run's): the older tune.json must not sit beside it.
+  // Killing on that event, not after a fixed delay, keeps the test independent of the load.
+  const auto lines = [&] {
+    std::ifstream in(dir + "/evaluations.csv");
+    return std::count(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>(), '\n');
+  };
+  const auto old_lines = lines();
+  const std::string pid_file = dir + "/../pid";
+  std::system((Exe() + " " + kTune + " --max-evals 200 -o " + dir + " >/dev/null 2>&1 & echo $! > " +
+               pid_file).c_str());
+  for (int i = 0; i < 600 && lines() <= old_lines; ++i) ::usleep(100000);  // at most 60 s
+  EXPECT_GT(lines(), old_lines) << "the fresh run never started evaluating";
+  std::system(("kill -KILL $(cat " + pid_file + ") 2>/dev/null; sleep 0.2").c_str());
   EXPECT_FALSE(fs::exists(dir + "/tune.json"));
   EXPECT_FALSE(fs::exists(dir + "/tuned.toml"));
   // A [tune] table's keys are the flags' (local_starts was refused as unknown).
