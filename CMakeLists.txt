@@ -11,6 +11,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(UVS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(UVS_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(UVS_BUILD_FUZZ "Build the libFuzzer targets of fuzz/ (clang only)" OFF)
 
 # Every dependency is a Debian package (scripts/install-deps), found, never fetched.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -19,6 +20,16 @@ find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+# libFuzzer (fuzz/): every library gets the coverage instrumentation the fuzzer steers by;
+# only the fuzz executables link libFuzzer's main. Sanitizers come from CMAKE_CXX_FLAGS
+# (make asan: one clang tree for the sanitizer tests and the fuzzers).
+if(UVS_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "UVS_BUILD_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 # ---- core: the mathematics of shared/spec/adaptive-law.md, no files, no solvers
 add_library(uvs_core
@@ -63,7 +74,16 @@ add_custom_command(
 add_library(uvs_io io/scenario_io.cpp io/atomic_file.cpp io/json_io.cpp io/csv_io.cpp io/output_dir.cpp
   io/sim_output.cpp io/log_io.cpp io/identify_output.cpp
   io/verify_output.cpp io/tune_io.cpp ${UVS_PRESETS_CPP})
-target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)
+if(UVS_BUILD_FUZZ)
+  # The TOML parser compiled into uvs_io (header-only mode) rather than Debian's shared
+  # library, so that it is instrumented: the fuzzer steers by its branches, ASan sees its bugs.
+  get_target_property(UVS_TOML_INCLUDE tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
+  target_include_directories(uvs_io PRIVATE ${UVS_TOML_INCLUDE})
+  target_compile_definitions(uvs_io PRIVATE TOML_HEADER_ONLY=1)
+  target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune nlohmann_json::nlohmann_json)
+else()
+  target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)
+endif()
 
 # ---- reports: pages and figures from what the others wrote
 add_library(uvs_reports reports/report.cpp)
@@ -76,6 +96,9 @@ target_link_libraries(uvs PRIVATE uvs_reports uvs_io uvs_sim uvs_identify uvs_ve
 if(UVS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(UVS_BUILD_TESTS OR UVS_BUILD_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 if(UVS_BUILD_BENCH)
   find_package(benchmark QUIET)

@@ -1,11 +1,26 @@
 # Two commands do everything on a fresh Debian 12 machine (as root):
 #   make demo   install what is missing, build, run the main job on a built-in scenario
 #   make test   install what is missing, build, run the whole test suite
+#   make asan   a clang ASan+UBSan tree (build-asan): the unit tests and a few CLI runs
+#   make fuzz   the same tree's libFuzzer targets, each for FUZZ_SECONDS (README "Fuzzing")
 BUILD ?= build
 JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 DEMO  ?= results/demo
+# One clang tree for the sanitizers and the fuzzers. -O1 -g with assertions on (no NDEBUG:
+# Eigen's index checks and nlohmann's JSON_ASSERT stay), _GLIBCXX_ASSERTIONS for std::vector
+# bounds; every UBSan report is fatal.
+ASAN_BUILD   ?= build-asan
+SAN_FLAGS    := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+FUZZ_SECONDS ?= 60
+FUZZ_TIMEOUT ?= 10
+FUZZ_RSS_MB  ?= 2048
+FUZZ_TARGETS ?= scenario log trajectory evaluations report_json
+# ASan+UBSan test runs: the sanitizer tests skip what is too slow under ASan (README).
+ASAN_CTEST_EXCLUDE ?=
+export ASAN_OPTIONS  ?= detect_leaks=1:abort_on_error=1:strict_string_checks=1
+export UBSAN_OPTIONS ?= print_stacktrace=1:halt_on_error=1
 
-.PHONY: all deps build test demo bench clean
+.PHONY: all deps build test demo bench clean asan-build asan fuzz
 
 all: build
 
@@ -31,5 +46,23 @@ demo: build
 bench: build
 	@for b in $(BUILD)/bench/bench_*; do [ -x "$$b" ] && "$$b"; done
 
+asan-build: deps
+	cmake -S . -B $(ASAN_BUILD) -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
+	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
+	  -DCMAKE_CXX_FLAGS="$(SAN_FLAGS) -D_GLIBCXX_ASSERTIONS" -DCMAKE_EXE_LINKER_FLAGS="$(SAN_FLAGS)" \
+	  -DCMAKE_SHARED_LINKER_FLAGS="$(SAN_FLAGS)" \
+	  -DUVS_BUILD_TESTS=ON -DUVS_BUILD_BENCH=OFF -DUVS_BUILD_FUZZ=ON
+	cmake --build $(ASAN_BUILD) -j$(JOBS)
+
+# The unit tests and the replayed corpora under ASan+UBSan, then a few whole CLI runs.
+asan: asan-build
+	cd $(ASAN_BUILD) && ctest --output-on-failure -j$(JOBS) $(if $(ASAN_CTEST_EXCLUDE),-E '$(ASAN_CTEST_EXCLUDE)')
+	@bash scripts/asan-cli-runs $(ASAN_BUILD)
+
+# Each target for FUZZ_SECONDS from its seed corpus (copied: the committed corpus stays as it
+# is); new crashes land in $(ASAN_BUILD)/fuzz-out/NAME/ and fail the run.
+fuzz: asan-build
+	@bash scripts/run-fuzzers $(ASAN_BUILD) $(FUZZ_SECONDS) $(FUZZ_TIMEOUT) $(FUZZ_RSS_MB) $(FUZZ_TARGETS)
+
 clean:
-	rm -rf $(BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD)

@@ -27,11 +27,37 @@ std::string Slurp(const std::string& path) {
 }
 
 nlohmann::json ReadJson(const std::string& path) {
+  nlohmann::json j;
   try {
-    return nlohmann::json::parse(Slurp(path));
+    j = nlohmann::json::parse(Slurp(path));
   } catch (const std::exception& e) {
     throw InputError(path, 0, "", "a JSON file", e.what());
   }
+  if (!j.is_object()) throw InputError(path, 0, "", "a JSON object", std::string("a JSON ") + j.type_name());
+  return j;
+}
+
+// The files read here may have been edited by hand: a missing key, or a value of another type
+// than uvs writes, reads as null (shown as "—") or "", never as a const operator[] on a missing
+// key (undefined behaviour) or a type_error.
+const nlohmann::json& At(const nlohmann::json& j, const char* key) {
+  static const nlohmann::json null;
+  if (!j.is_object()) return null;
+  const auto it = j.find(key);
+  return it == j.end() ? null : *it;
+}
+template <class... Keys>
+const nlohmann::json& At(const nlohmann::json& j, const char* key, Keys... rest) {
+  return At(At(j, key), rest...);
+}
+std::string Text(const nlohmann::json& j, const char* key) {
+  const nlohmann::json& v = At(j, key);
+  return v.is_string() ? v.get<std::string>() : "";
+}
+// The elements of an array; nothing for anything else (a number would iterate as itself).
+const nlohmann::json& Items(const nlohmann::json& j) {
+  static const nlohmann::json empty = nlohmann::json::array();
+  return j.is_array() ? j : empty;
 }
 
 std::string Num(const nlohmann::json& v, int prec = 6) {
@@ -67,7 +93,7 @@ Run LoadRun(const std::string& dir) {
   if (exists("summary.json")) {
     r.has_sim = true;
     r.summary = ReadJson(dir + "/summary.json");
-    if (r.summary.contains("verify")) r.verify = r.summary["verify"];
+    if (r.summary.contains("verify")) r.verify = At(r.summary, "verify");
   }
   if (exists("trajectory.csv")) r.trajectory = ReadCsvFile(dir + "/trajectory.csv");
   if (exists("scenario.toml")) {
@@ -187,25 +213,26 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
   // ---- Warnings first, where nobody misses them.
   for (const Run& r : runs) {
     if (r.has_sim) {
-      const std::string st = r.summary.value("status", "");
+      const std::string st = Text(r.summary, "status");
       if (st != "converged")
-        summary->warnings.push_back(r.label + ": " + st + " — " + r.summary.value("reason", ""));
+        summary->warnings.push_back(r.label + ": " + st + " — " + Text(r.summary, "reason"));
     }
     if (!r.verify.is_null()) {
-      for (const auto& c : r.verify["checks"])
-        if (c.value("verdict", "") == "fail")
-          summary->warnings.push_back(r.label + ": verify check " + c.value("name", "") + " failed (" +
-                                      Num(c["value"]) + " against " + Num(c["tolerance"]) + ")");
-      const std::string state = r.verify["diagnosis"].value("state", "");
-      if (state == "stalled") summary->warnings.push_back(r.label + ": stalled — " + r.verify["diagnosis"].value("note", ""));
+      for (const auto& c : Items(At(r.verify, "checks")))
+        if (Text(c, "verdict") == "fail")
+          summary->warnings.push_back(r.label + ": verify check " + Text(c, "name") + " failed (" +
+                                      Num(At(c, "value")) + " against " + Num(At(c, "tolerance")) + ")");
+      const std::string state = Text(At(r.verify, "diagnosis"), "state");
+      if (state == "stalled") summary->warnings.push_back(r.label + ": stalled — " + Text(At(r.verify, "diagnosis"), "note"));
     }
-    if (!r.identification.is_null() && r.identification.value("status", "") != "success")
-      summary->warnings.push_back(r.label + ": identification " + r.identification.value("status", "") + " — " +
-                                  r.identification.value("message", ""));
-    if (!r.tune.is_null() && r.tune.value("status", "") != "success")
-      summary->warnings.push_back(r.label + ": tuning " + r.tune.value("status", "") + " — " + r.tune.value("message", ""));
+    if (!r.identification.is_null() && Text(r.identification, "status") != "success")
+      summary->warnings.push_back(r.label + ": identification " + Text(r.identification, "status") + " — " +
+                                  Text(r.identification, "message"));
+    if (!r.tune.is_null() && Text(r.tune, "status") != "success")
+      summary->warnings.push_back(r.label + ": tuning " + Text(r.tune, "status") + " — " + Text(r.tune, "message"));
     if (!r.tune.is_null() && r.tune.contains("warnings"))
-      for (const auto& w : r.tune["warnings"]) summary->warnings.push_back(r.label + ": tuning — " + w.get<std::string>());
+      for (const auto& w : Items(At(r.tune, "warnings")))
+        summary->warnings.push_back(r.label + ": tuning — " + (w.is_string() ? w.get<std::string>() : w.dump()));
   }
 
   // ---- Figures from the trajectories (runs overlaid).
@@ -312,7 +339,8 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
     // Torque limits, where a tuning run in the same report set them.
     for (const Run& r : runs)
       if (!r.tune.is_null())
-        for (const auto& lim : r.tune["torque_limit"]) {
+        for (const auto& lim : Items(At(r.tune, "torque_limit"))) {
+          if (!lim.is_number()) continue;
           const double L = lim.get<double>();
           pt += ", " + std::to_string(L) + " with lines lc rgb '#7f7f7f' dt 4 title 'limit', " + std::to_string(-L) +
                 " with lines lc rgb '#7f7f7f' dt 4 notitle";
@@ -381,6 +409,7 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
       << GnuplotString(f.title) << "\n"
       << f.script;
     s.close();
+    if (!options.render) continue;
     const std::string cmd = "cd '" + fig_dir + "' && " + options.gnuplot + " " + gp + " 2> " + f.name + ".log";
     if (std::system(cmd.c_str()) != 0) {
       summary->status = ReportStatus::kFailed;
@@ -426,16 +455,16 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
     if (r.has_sim) {
       const nlohmann::json& m = r.summary;
       const std::vector<std::pair<std::string, std::string>> rows = {
-          {"status", HtmlEscape(m.value("status", ""))},
-          {"convergence_time_s", Num(m["convergence_time_s"], 9)},
-          {"final_error_px", Num(m["final_error_px"], 9)},
-          {"max_error_px", Num(m["max_error_px"], 9)},
-          {"max_torque", Num(m["max_torque"], 9)},
-          {"theta_angle_deg", Num(m["theta_angle_deg"], 9)},
-          {"steps", Num(m["solver"]["steps"], 12)},
-          {"rhs_evals", Num(m["solver"]["rhs_evals"], 12)},
-          {"jac_evals", Num(m["solver"]["jac_evals"], 12)},
-          {"wall_time_s", Num(m["wall_time_s"], 6)}};
+          {"status", HtmlEscape(Text(m, "status"))},
+          {"convergence_time_s", Num(At(m, "convergence_time_s"), 9)},
+          {"final_error_px", Num(At(m, "final_error_px"), 9)},
+          {"max_error_px", Num(At(m, "max_error_px"), 9)},
+          {"max_torque", Num(At(m, "max_torque"), 9)},
+          {"theta_angle_deg", Num(At(m, "theta_angle_deg"), 9)},
+          {"steps", Num(At(m, "solver", "steps"), 12)},
+          {"rhs_evals", Num(At(m, "solver", "rhs_evals"), 12)},
+          {"jac_evals", Num(At(m, "solver", "jac_evals"), 12)},
+          {"wall_time_s", Num(At(m, "wall_time_s"), 6)}};
       html << "<table class=\"summary\"><tr><th class=\"l\">simulation</th><th>value</th></tr>";
       md << "| simulation | value |\n|---|---|\n";
       for (const auto& [k, v] : rows) {
@@ -449,57 +478,58 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
       html << "<table><tr><th class=\"l\">verify check</th><th class=\"l\">verdict</th><th>value</th><th>tolerance</th>"
               "<th>t_worst</th></tr>";
       md << "| verify check | verdict | value | tolerance | t_worst |\n|---|---|---|---|---|\n";
-      for (const auto& c : r.verify["checks"]) {
-        const std::string v = c.value("verdict", "");
-        html << "<tr><td class=\"l\">" << HtmlEscape(c.value("name", "")) << "</td><td class=\"l "
+      for (const auto& c : Items(At(r.verify, "checks"))) {
+        const std::string v = Text(c, "verdict");
+        html << "<tr><td class=\"l\">" << HtmlEscape(Text(c, "name")) << "</td><td class=\"l "
              << (v == "pass" ? "pass" : v == "fail" ? "fail" : "") << "\">" << HtmlEscape(v) << "</td><td>"
-             << Num(c["value"]) << "</td><td>" << Num(c["tolerance"]) << "</td><td>" << Num(c["t_worst"]) << "</td></tr>";
-        md << "| " << c.value("name", "") << " | " << v << " | " << Num(c["value"]) << " | " << Num(c["tolerance"])
-           << " | " << Num(c["t_worst"]) << " |\n";
+             << Num(At(c, "value")) << "</td><td>" << Num(At(c, "tolerance")) << "</td><td>" << Num(At(c, "t_worst")) << "</td></tr>";
+        md << "| " << Text(c, "name") << " | " << v << " | " << Num(At(c, "value")) << " | " << Num(At(c, "tolerance"))
+           << " | " << Num(At(c, "t_worst")) << " |\n";
       }
-      html << "</table>\n<p>Diagnosis: <b>" << HtmlEscape(r.verify["diagnosis"].value("state", "")) << "</b> — "
-           << HtmlEscape(r.verify["diagnosis"].value("note", "")) << "</p>\n";
-      md << "\nDiagnosis: " << r.verify["diagnosis"].value("state", "") << "\n\n";
+      html << "</table>\n<p>Diagnosis: <b>" << HtmlEscape(Text(At(r.verify, "diagnosis"), "state")) << "</b> — "
+           << HtmlEscape(Text(At(r.verify, "diagnosis"), "note")) << "</p>\n";
+      md << "\nDiagnosis: " << Text(At(r.verify, "diagnosis"), "state") << "\n\n";
     }
     if (!r.identification.is_null()) {
       const nlohmann::json& id = r.identification;
       html << "<table><tr><th class=\"l\">identified</th><th>value</th><th>std</th><th>true</th></tr>";
       md << "| identified | value | std | true |\n|---|---|---|---|\n";
       for (const char* k : {"au", "av", "u0", "v0", "skew"}) {
-        const nlohmann::json& est = id["camera"]["intrinsics"][k];
+        const nlohmann::json& est = At(id, "camera", "intrinsics", k);
         // identification.json keeps est - true when the scenario had a [camera]
         nlohmann::json truth;
-        if (id.contains("truth") && est.is_number() && id["truth"]["intrinsics_error"][k].is_number())
-          truth = est.get<double>() - id["truth"]["intrinsics_error"][k].get<double>();
-        html << "<tr><td class=\"l\">" << k << "</td><td>" << Num(est, 9) << "</td><td>" << Num(id["intrinsics_std"][k])
+        if (id.contains("truth") && est.is_number() && At(id, "truth", "intrinsics_error", k).is_number())
+          truth = est.get<double>() - At(id, "truth", "intrinsics_error", k).get<double>();
+        html << "<tr><td class=\"l\">" << k << "</td><td>" << Num(est, 9) << "</td><td>" << Num(At(id, "intrinsics_std", k))
              << "</td><td>" << Num(truth, 9) << "</td></tr>";
-        md << "| " << k << " | " << Num(est, 9) << " | " << Num(id["intrinsics_std"][k]) << " | " << Num(truth, 9) << " |\n";
+        md << "| " << k << " | " << Num(est, 9) << " | " << Num(At(id, "intrinsics_std", k)) << " | " << Num(truth, 9) << " |\n";
       }
       html << "</table>\n";
       md << "\n";
     }
     if (!r.tune.is_null()) {
-      html << "<p>Tuning: " << HtmlEscape(r.tune.value("message", "")) << "</p>\n";
-      md << "Tuning: " << r.tune.value("message", "") << "\n\n";
+      html << "<p>Tuning: " << HtmlEscape(Text(r.tune, "message")) << "</p>\n";
+      md << "Tuning: " << Text(r.tune, "message") << "\n\n";
       // Start and tuned gains side by side; a per-joint Kv as its list.
       const auto text = [](const nlohmann::json& v) { return JsonText(v); };
       html << "<table><tr><th>gain</th><th>start</th><th>tuned</th></tr>";
       md << "| gain | start | tuned |\n|---|---|---|\n";
-      const nlohmann::json& g0 = r.tune["start"]["gains"];
-      const nlohmann::json& g1 = r.tune["best"]["gains"];
+      const nlohmann::json& g0 = At(r.tune, "start", "gains");
+      const nlohmann::json& g1 = At(r.tune, "best", "gains");
       for (const char* k : {"Kp", "Kv", "K1", "K2"}) {
         if (!g0.contains(k) || !g1.contains(k)) continue;
         html << "<tr><td>" << k << "</td><td>" << text(g0[k]) << "</td><td>" << text(g1[k]) << "</td></tr>";
         md << "| " << k << " | " << text(g0[k]) << " | " << text(g1[k]) << " |\n";
       }
-      html << "<tr><td>convergence time (s)</td><td>" << text(r.tune["start"]["convergence_time_s"]) << "</td><td>"
-           << text(r.tune["best"]["convergence_time_s"]) << "</td></tr></table>\n";
-      md << "| convergence time (s) | " << text(r.tune["start"]["convergence_time_s"]) << " | "
-         << text(r.tune["best"]["convergence_time_s"]) << " |\n\n";
+      html << "<tr><td>convergence time (s)</td><td>" << text(At(r.tune, "start", "convergence_time_s")) << "</td><td>"
+           << text(At(r.tune, "best", "convergence_time_s")) << "</td></tr></table>\n";
+      md << "| convergence time (s) | " << text(At(r.tune, "start", "convergence_time_s")) << " | "
+         << text(At(r.tune, "best", "convergence_time_s")) << " |\n\n";
     }
   }
   html << "<h2>Figures</h2>\n";
   for (const Figure& f : figures) {
+    if (!options.render) continue;
     std::string svg = Slurp(fig_dir + "/" + f.name + ".svg");
     const auto start = svg.find("<svg");
     if (start != std::string::npos) svg = svg.substr(start);

@@ -11,6 +11,10 @@ namespace uvs {
 
 struct ReportOptions {
   std::string gnuplot = "gnuplot";  ///< the gnuplot executable
+  /// false: write each figure's .dat and .gp files but do not run gnuplot (the page then has
+  /// captions and no pictures; `gnuplot NAME.gp` in figures/ renders them). The fuzz targets
+  /// use it: a process per figure would make them a hundred times slower.
+  bool render = true;
   int width = 720, height = 380;    ///< px of every figure
   bool IsValid(std::string* why) const;
 };

@@ -134,6 +134,50 @@ TEST(ReportText, SeveralRunsAreOverlaid) {
   EXPECT_THROW(MakeReport(ReportOptions{}, {root + "/nothing"}, root + "/r2", &s), InputError);
 }
 
+// Found by fuzz/fuzz_report_json: JSON files edited by hand (or by another tool) are bad input
+// with the file named, or read as far as they go; before, a missing key was a const
+// operator[] on it (undefined behaviour: a crash or garbage) and another type a type_error
+// (exit 3, no file named).
+TEST(ReportJson, EditedJsonFilesAreBadInputOrReadAsFarAsTheyGo) {
+  const std::string root = TempDir();
+  ReportOptions ro;
+  ro.render = false;  // no figures: there is no trajectory
+  int k = 0;
+  auto report = [&](const char* file, const std::string& text) {
+    const std::string dir = root + "/run" + std::to_string(k++);
+    fs::create_directory(dir);
+    std::ofstream(dir + "/" + file) << text;
+    ReportSummary s;
+    MakeReport(ro, {dir}, dir + "-report", &s);
+    EXPECT_EQ(s.status, ReportStatus::kSuccess) << file << ": " << text;
+    return Slurp(dir + "-report/summary.md");
+  };
+  for (const char* file : {"summary.json", "verify.json", "identification.json", "tune.json"}) {
+    for (const char* text : {"[1, 2]", "3", "\"converged\"", "null"}) {
+      try {
+        report(file, text);
+        ADD_FAILURE() << file << ": " << text << " accepted";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("a JSON object"), std::string::npos) << e.what();
+      }
+    }
+  }
+  // Missing keys (no "solver"), other types: the table shows what there is, "—" for the rest.
+  std::string md = report("summary.json", R"({"status": "converged", "final_error_px": 0.5})");
+  EXPECT_NE(md.find("| final_error_px | 0.5 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| steps | — |"), std::string::npos) << md;
+  md = report("summary.json", R"({"status": 7, "solver": 3, "verify": {"checks": 5, "diagnosis": []}})");
+  EXPECT_NE(md.find("| status |  |"), std::string::npos) << md;
+  md = report("verify.json", R"({"checks": [1, {"name": "rank", "verdict": "fail", "value": "x"}], "diagnosis": 2})");
+  EXPECT_NE(md.find("verify check rank failed"), std::string::npos) << md;
+  md = report("identification.json", R"({"status": "success", "camera": {"intrinsics": {"au": 801}}, "truth": 1})");
+  EXPECT_NE(md.find("| au | 801 |"), std::string::npos) << md;
+  md = report("tune.json", R"({"status": "success", "warnings": ["w", 3], "start": 1, "best": {"gains": []}})");
+  EXPECT_NE(md.find("tuning — w"), std::string::npos) << md;
+  EXPECT_NE(md.find("tuning — 3"), std::string::npos) << md;
+}
+
 TEST(ReportText, IdentificationShowsResidualsAndTheTruth) {
   const std::string root = TempDir();
   const Scenario s = LoadScenarioPreset("thesis-sim2", {"sim.duration=5"});

@@ -1,0 +1,46 @@
+// Fuzz target: a tuning folder's evaluations.csv, as tune --resume reads it (ReadEvaluations,
+// for 2 and 4 tuned variables) and as report reads it (MakeReport, beside a valid tune.json;
+// figures written, not rendered).
+#include <cstdint>
+#include <string>
+
+#include "fuzz/fuzz_util.hpp"
+#include "io/errors.hpp"
+#include "io/scenario_io.hpp"
+#include "io/tune_io.hpp"
+#include "reports/report.hpp"
+
+namespace {
+
+const std::string& TuneDir() {
+  static const std::string dir = [] {
+    const std::string d = uvs::fuzz::TempDir() + "/tune";
+    std::filesystem::create_directory(d);
+    const uvs::Scenario s = uvs::LoadScenarioPreset("thesis-sim2");
+    std::ofstream(d + "/tune.json") << uvs::TuneJson(uvs::TuneResult{}, {s}, uvs::TuneOptions{}).dump(2);
+    return d;
+  }();
+  return dir;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size > uvs::fuzz::kMaxInput) return 0;
+  const std::string dir = TuneDir();
+  const std::string path = uvs::fuzz::WriteInput("tune/evaluations.csv", data, size);
+  for (int variables : {2, 4}) {
+    try {
+      (void)uvs::ReadEvaluations(path, variables);
+    } catch (const uvs::InputError&) {
+    }
+  }
+  try {
+    uvs::ReportOptions ro;
+    ro.render = false;
+    uvs::ReportSummary summary;
+    uvs::MakeReport(ro, {dir}, uvs::fuzz::TempDir() + "/report", &summary);
+  } catch (const uvs::InputError&) {
+  }
+  return 0;
+}

@@ -1,0 +1,59 @@
+// Fuzz target: a simulation folder's trajectory.csv, read by every command that reads one
+// back: identify --compare (ReadOnlineEstimate), verify --trajectory (ReadSimulationOutput,
+// then the checks, without the Ipopt certificate) and report (MakeReport, figures written,
+// not rendered). The folder's other files are fixed and valid: scenario.toml of thesis-sim2
+// and the summary.json of a default result.
+#include <cstdint>
+#include <exception>
+#include <string>
+
+#include "fuzz/fuzz_util.hpp"
+#include "io/errors.hpp"
+#include "io/identify_output.hpp"
+#include "io/scenario_io.hpp"
+#include "io/sim_output.hpp"
+#include "io/verify_output.hpp"
+#include "reports/report.hpp"
+#include "verify/verify.hpp"
+
+namespace {
+
+const std::string& SimDir() {
+  static const std::string dir = [] {
+    const std::string d = uvs::fuzz::TempDir() + "/sim";
+    std::filesystem::create_directory(d);
+    const uvs::Scenario s = uvs::LoadScenarioPreset("thesis-sim2");
+    std::ofstream(d + "/scenario.toml") << uvs::ScenarioToToml(s);
+    std::ofstream(d + "/summary.json") << uvs::SummaryJson(s, uvs::SimulationResult{}).dump(2);
+    return d;
+  }();
+  return dir;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size > uvs::fuzz::kMaxInput) return 0;
+  const std::string dir = SimDir();
+  uvs::fuzz::WriteInput("sim/trajectory.csv", data, size);
+  try {
+    (void)uvs::ReadOnlineEstimate(dir);
+  } catch (const uvs::InputError&) {
+  }
+  try {
+    const uvs::StoredSimulation st = uvs::ReadSimulationOutput(dir);
+    uvs::VerifyOptions vo;
+    vo.certificate = false;
+    uvs::VerifyReport report;
+    uvs::Verify(vo, st.scenario, st.result, &report);
+  } catch (const uvs::InputError&) {
+  }
+  try {
+    uvs::ReportOptions ro;
+    ro.render = false;
+    uvs::ReportSummary summary;
+    uvs::MakeReport(ro, {dir}, uvs::fuzz::TempDir() + "/report", &summary);
+  } catch (const uvs::InputError&) {
+  }
+  return 0;
+}
