@@ -79,7 +79,11 @@ if(UVS_BUILD_FUZZ)
   # library, so that it is instrumented: the fuzzer steers by its branches, ASan sees its bugs.
   get_target_property(UVS_TOML_INCLUDE tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
   target_include_directories(uvs_io PRIVATE ${UVS_TOML_INCLUDE})
+  # toml++ 3.3.0 asserts a precondition its parser breaks on headers such as "[\n[" (fixed
+  # upstream, marzer/tomlplusplus#301); the code after it reports the error properly, so the
+  # assertion is off here, as in Debian's release library (fuzz/regressions/scenario/known/).
   target_compile_definitions(uvs_io PRIVATE TOML_HEADER_ONLY=1)
+  target_compile_options(uvs_io PRIVATE "-DTOML_ASSERT(expr)=((void)0)")  # a function-like macro
   target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune nlohmann_json::nlohmann_json)
 else()
   target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)

@@ -2,7 +2,7 @@
 // for both what simulate needs and what identify needs. A scenario that parses must also
 // survive the trip uvs itself makes (simulate writes scenario.toml, verify --trajectory and
 // report read it back): ScenarioToToml -> ParseScenario succeeds and ScenarioToToml is then a
-// fixed point. A failed trip is a finding (abort), not an expected error.
+// fixed point (but for comments). A failed trip is a finding (abort), not an expected error.
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -13,6 +13,19 @@
 #include "io/scenario_io.hpp"
 
 namespace {
+
+// The text without its comment lines (the first writing notes "expanded from preset ...").
+std::string WithoutComments(const std::string& toml) {
+  std::string out, line;
+  for (std::size_t a = 0; a < toml.size();) {
+    std::size_t b = toml.find('\n', a);
+    if (b == std::string::npos) b = toml.size();
+    line = toml.substr(a, b - a);
+    if (line.find_first_not_of(' ') == std::string::npos || line[line.find_first_not_of(' ')] != '#') out += line + "\n";
+    a = b + 1;
+  }
+  return out;
+}
 
 void Check(const std::string& text, uvs::ScenarioNeeds needs) {
   uvs::Scenario s;
@@ -30,7 +43,7 @@ void Check(const std::string& text, uvs::ScenarioNeeds needs) {
                  once.c_str());
     std::abort();
   }
-  if (twice != once) {
+  if (WithoutComments(twice) != WithoutComments(once)) {
     std::fprintf(stderr, "fuzz_scenario: written, read, written again differs\n--- once:\n%s\n--- twice:\n%s\n",
                  once.c_str(), twice.c_str());
     std::abort();

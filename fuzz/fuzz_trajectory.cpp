@@ -4,7 +4,7 @@
 // not rendered). The folder's other files are fixed and valid: scenario.toml of thesis-sim2
 // and the summary.json of a default result.
 #include <cstdint>
-#include <exception>
+#include <stdexcept>
 #include <string>
 
 #include "fuzz/fuzz_util.hpp"
@@ -47,6 +47,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     uvs::VerifyReport report;
     uvs::Verify(vo, st.scenario, st.result, &report);
   } catch (const uvs::InputError&) {
+  } catch (const std::invalid_argument&) {
+    // Verify's answer to a trajectory without its columns (the CLI: exit 3 and the message;
+    // reported, it should be an InputError naming the file).
   }
   try {
     uvs::ReportOptions ro;

@@ -17,14 +17,16 @@ namespace uvs::fuzz {
 /// $TMPDIR/uvs-fuzz-PID-XXXXXX, made on first use and removed when the process exits normally
 /// (a crashing input leaves it behind, with the input in it: useful, not harmful).
 inline const std::string& TempDir() {
-  static const std::string dir = [] {
+  // Never destroyed: the exit handler that removes the folder runs after static destructors.
+  static const std::string* dir = [] {
     const char* base = std::getenv("TMPDIR");
-    std::string tmpl = std::string(base && *base ? base : "/tmp") + "/uvs-fuzz-" + std::to_string(getpid()) + "-XXXXXX";
-    if (!mkdtemp(tmpl.data())) std::abort();  // nowhere to put the input: nothing can be tested
+    auto* d = new std::string(std::string(base && *base ? base : "/tmp") + "/uvs-fuzz-" + std::to_string(getpid()) +
+                              "-XXXXXX");
+    if (!mkdtemp(d->data())) std::abort();  // nowhere to put the input: nothing can be tested
     std::atexit([] { std::error_code ec; std::filesystem::remove_all(TempDir(), ec); });
-    return tmpl;
+    return d;
   }();
-  return dir;
+  return *dir;
 }
 
 /// Writes the fuzzer's bytes to TempDir()/name (truncating) and returns the path.
