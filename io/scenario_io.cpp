@@ -26,22 +26,39 @@ std::string Shorten(std::string s, std::size_t max = 80) {
   return s;
 }
 
-std::string Describe(const toml::node& n) {
+// A value as the file says it. Arrays are formatted here, not by toml++'s formatter: toml++
+// 3.3.0 converts log10 of a float below 1 in magnitude to size_t while weighing an array for
+// line breaks (undefined behaviour, found by make asan on "q0 = [1.4, 0.03]").
+std::string DescribeValue(const toml::node& n) {
   std::ostringstream os;
   n.visit([&os](auto&& v) {
     using T = std::decay_t<decltype(v)>;
     if constexpr (std::is_same_v<T, toml::table>) {
       os << "a table";
     } else if constexpr (std::is_same_v<T, toml::array>) {
-      os << v;
+      if (v.empty()) {
+        os << "[]";
+        return;
+      }
+      os << "[ ";
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        if (os.tellp() > 200) {  // Shorten cuts it at 80 anyway
+          os << ", ...";
+          break;
+        }
+        os << (i ? ", " : "") << DescribeValue(*v.get(i));
+      }
+      os << " ]";
     } else if constexpr (std::is_same_v<T, toml::value<std::string>>) {
       os << '"' << v.get() << '"';
     } else {
       os << v;
     }
   });
-  return Shorten(os.str());
+  return os.str();
 }
+
+std::string Describe(const toml::node& n) { return Shorten(DescribeValue(n)); }
 
 std::string Num(double v) { return FormatSig(v, 6); }
 

@@ -303,11 +303,16 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
       {
         std::ofstream m(fig_dir + "/" + path.name + "_marks_" + std::to_string(k) + ".dat");
         const std::vector<double>& first = r.trajectory.rows.front();
+        // A column the file lacks (found by fuzz/fuzz_trajectory: it was read at index -1) or
+        // a short row: no mark for that point.
+        const auto at = [&](const std::string& c) {
+          const int k = r.trajectory.Column(c);
+          return k >= 0 && k < static_cast<int>(first.size()) ? first[k] : NAN;
+        };
         for (int i = 1; i <= p; ++i) {
-          const double u = first[r.trajectory.Column("u" + std::to_string(i))];
-          const double v = first[r.trajectory.Column("v" + std::to_string(i))];
-          const double du = first[r.trajectory.Column("eu" + std::to_string(i))];
-          const double dv = first[r.trajectory.Column("ev" + std::to_string(i))];
+          const std::string s = std::to_string(i);
+          const double u = at("u" + s), v = at("v" + s), du = at("eu" + s), dv = at("ev" + s);
+          if (std::isnan(u) || std::isnan(v) || std::isnan(du) || std::isnan(dv)) continue;
           m << u << " " << v << " " << u - du << " " << v - dv << "\n";  // start, desired
         }
       }

@@ -392,6 +392,26 @@ points = [[0, 0, 0.1], [0.05, 0, 0.1], [0, 0.05, 0.1], [0, 0, 0.15]]
                InputError);
 }
 
+// An array in a message is written by uvs, not by toml++'s formatter (undefined behaviour on
+// floats below 1 in magnitude: make asan fails this test without the fix).
+TEST(Scenario, ArraysInMessagesAreWrittenWhole) {
+  const std::string text = R"(name = "log"
+[robot]
+preset = "puma560-akb-3dof"
+[features]
+points = [[0, 0, 0.1], [0.05, 0, 0.1], [0, 0.05, 0.1]]
+[task]
+q0 = [0.5, -0.25, [0.125, []], "x"]
+)";
+  try {
+    ParseScenario(text, "arr.toml", {}, ScenarioNeeds::kRobotFeatures);
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.key(), "task.q0");
+    EXPECT_NE(e.found().find("[ 0.5, -0.25, [ 0.125, [] ], \"x\" ]"), std::string::npos) << e.found();
+  }
+}
+
 TEST(Scenario, UnreadableFile) {
   try {
     LoadScenarioFile("/nonexistent/dir/x.toml");

@@ -2,6 +2,7 @@
 // own, user text is escaped, and a headless browser renders it.
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -176,6 +177,22 @@ TEST(ReportJson, EditedJsonFilesAreBadInputOrReadAsFarAsTheyGo) {
   md = report("tune.json", R"({"status": "success", "warnings": ["w", 3], "start": 1, "best": {"gains": []}})");
   EXPECT_NE(md.find("tuning — w"), std::string::npos) << md;
   EXPECT_NE(md.find("tuning — 3"), std::string::npos) << md;
+}
+
+// Found by fuzz/fuzz_trajectory: a trajectory.csv without a point's column (here u3) made the
+// report read its first row at index -1.
+TEST(ReportText, ATrajectoryWithoutAColumnIsNoCrash) {
+  const std::string root = TempDir();
+  const std::string dir = MakeRun(root, "cut", {"sim.duration=0.2"});
+  const std::string csv = Slurp(dir + "/trajectory.csv");
+  std::ofstream(dir + "/trajectory.csv") << std::regex_replace(csv, std::regex(",u3,"), ",uu3,");
+  ReportOptions ro;
+  ro.render = false;
+  ReportSummary s;
+  MakeReport(ro, {dir}, root + "/report", &s);
+  EXPECT_EQ(s.status, ReportStatus::kSuccess);
+  const std::string marks = Slurp(root + "/report/figures/image_paths_marks_0.dat");
+  EXPECT_EQ(std::count(marks.begin(), marks.end(), '\n'), 2) << marks;  // points 1 and 2 only
 }
 
 TEST(ReportText, IdentificationShowsResidualsAndTheTruth) {
