@@ -25,12 +25,13 @@ add_library(uvs_core
   core/robot.cpp core/camera.cpp core/features.cpp core/law.cpp core/inspect.cpp core/rank.cpp
   core/history.cpp)
 target_include_directories(uvs_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(uvs_core PUBLIC Eigen3::Eigen)
+find_package(LAPACK REQUIRED)  # dgesvd: the history's 12 x 12 singular values (core/history.cpp)
+target_link_libraries(uvs_core PUBLIC Eigen3::Eigen PRIVATE LAPACK::LAPACK)
 
 # ---- sim: the closed loop under CVODES
 find_package(SUNDIALS REQUIRED)
 find_package(Ceres REQUIRED)  # ceres::Jet for the exact Jacobian (header only use here)
-add_library(uvs_sim sim/simulate.cpp)
+add_library(uvs_sim sim/simulate.cpp sim/budget.cpp)
 target_link_libraries(uvs_sim PUBLIC uvs_core
   PRIVATE SUNDIALS::cvodes_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixdense_shared
           SUNDIALS::sunlinsoldense_shared Ceres::ceres)

@@ -1,6 +1,8 @@
 // Speed of the closed loop: one right-hand side, one exact Jacobian (AD), and a whole
 // thesis-sim2 continuous run over 20 s (the README's numbers come from here).
 #include <memory>
+#include <random>
+#include <vector>
 
 #include <benchmark/benchmark.h>
 #include <ceres/jet.h>
@@ -74,6 +76,81 @@ BENCHMARK(BM_ThesisSim2_20s)->Unit(benchmark::kMillisecond);
 
 void BM_ThesisSim2_20s_WithTrajectory(benchmark::State& state) { RunSim2(state, true); }
 BENCHMARK(BM_ThesisSim2_20s_WithTrajectory)->Unit(benchmark::kMillisecond);
+
+// The recorded history at the largest record_max (kRecordMaxLimit samples of thesis-sim2's 3
+// points at random poses near q0). A refused candidate costs one (12 + 2p) x 12 QR and one
+// 12 x 12 SVD; an accepted replacement also recomputes every removal cost (O(record_max)).
+struct FullHistory {
+  uvs::Scenario s = uvs::LoadScenarioPreset("thesis-sim2");
+  uvs::SampleHistory h{uvs::kRecordMaxLimit, s.features.p()};
+  std::vector<uvs::VectorNd> q;
+  std::vector<uvs::FeatureData<double>> fd;
+  std::vector<Eigen::VectorXd> px;
+  std::mt19937_64 rng{1};
+
+  void Pose(double spread) {
+    std::uniform_real_distribution<double> u(-spread, spread);
+    uvs::VectorNd qk = s.task.q0;
+    for (int i = 0; i < qk.size(); ++i) qk(i) += u(rng);
+    uvs::RobotData<double> rd;
+    uvs::ComputeKinematics(s.robot, qk, &rd);
+    uvs::FeatureData<double> f;
+    uvs::ComputeFeatures(s.features, rd, &f);
+    q.push_back(qk);
+    fd.push_back(f);
+    px.push_back(uvs::ProjectFeatures(s.robot, s.features, s.camera.Theta(), qk).xi);
+  }
+  FullHistory() {
+    for (int k = 0; h.kept() < h.capacity() && k < 20 * h.capacity(); ++k) {
+      Pose(0.3);
+      h.Offer(k, q.back(), fd.back(), px.back());
+    }
+  }
+};
+
+void BM_HistoryOfferRefusedAtMaxRecordMax(benchmark::State& state) {
+  FullHistory f;
+  long changed = 0, offers = 0;
+  f.h.Offer(0, f.q.back(), f.fd.back(), f.px.back());  // a kept sample again: never a rise
+  for (auto _ : state) {
+    changed += f.h.Offer(0, f.q.back(), f.fd.back(), f.px.back());
+    ++offers;
+  }
+  state.counters["kept"] = f.h.kept();
+  state.counters["accepted"] = static_cast<double>(changed) / static_cast<double>(offers);
+}
+BENCHMARK(BM_HistoryOfferRefusedAtMaxRecordMax)->Unit(benchmark::kMicrosecond);
+
+void BM_HistoryOfferFreshPosesAtMaxRecordMax(benchmark::State& state) {
+  FullHistory f;
+  const std::size_t pool = f.q.size();
+  for (int k = 0; k < 256; ++k) f.Pose(0.6);  // farther out: more of them replace a sample
+  long changed = 0, offers = 0;
+  std::size_t k = pool;
+  for (auto _ : state) {
+    changed += f.h.Offer(0, f.q[k], f.fd[k], f.px[k]);
+    ++offers;
+    if (++k == f.q.size()) k = pool;
+  }
+  state.counters["kept"] = f.h.kept();
+  state.counters["accepted"] = static_cast<double>(changed) / static_cast<double>(offers);
+}
+BENCHMARK(BM_HistoryOfferFreshPosesAtMaxRecordMax)->Unit(benchmark::kMicrosecond);
+
+// The case: 80 s recorded at the largest record_max, a candidate every 1 ms.
+void BM_ThesisSim2_80s_Recorded1ms_MaxRecordMax(benchmark::State& state) {
+  const uvs::Scenario s = uvs::LoadScenarioPreset(
+      "thesis-sim2", {"sim.duration=80", "adaptation.history=recorded", "adaptation.record_period=0.001",
+                      "adaptation.record_max=" + std::to_string(uvs::kRecordMaxLimit)});
+  uvs::SimulationOptions options;
+  options.record_trajectory = false;
+  uvs::SimulationResult r;
+  for (auto _ : state) uvs::Simulate(options, s, &r);
+  state.counters["steps"] = static_cast<double>(r.summary.solver.steps);
+  state.counters["restarts"] = static_cast<double>(r.summary.solver.restarts);
+  state.counters["history_kept_ever"] = static_cast<double>(r.history.size());
+}
+BENCHMARK(BM_ThesisSim2_80s_Recorded1ms_MaxRecordMax)->Unit(benchmark::kSecond)->Iterations(1);
 
 }  // namespace
 

@@ -78,6 +78,40 @@ uvs::VectorNd ParseJointList(const std::string& flag, const std::string& text, i
   return Eigen::Map<Eigen::VectorXd>(v.data(), n);
 }
 
+/// Resource bounds of a simulation (README "Resource limits"): flags, into SimulationOptions.
+struct RunLimits {
+  long max_output_rows = uvs::SimulationOptions{}.max_output_rows;
+  long max_steps = 0;  // 0: the budget derived from the duration
+  double max_wall_time = 0.0;
+
+  void AddTo(CLI::App* cmd) {
+    cmd->add_option("--max-output-rows", max_output_rows,
+                    "refuse a run whose trajectory.csv or history.csv could exceed this many rows (default 1000000)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--max-steps", max_steps,
+                    "integrator steps in all before status budget_exceeded (default: by time t, 20000 + 20000 per simulated s + 50 per restart)")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--max-wall-time", max_wall_time, "wall seconds of integration before status budget_exceeded")
+        ->check(CLI::PositiveNumber);
+  }
+  void ApplyTo(uvs::SimulationOptions* o) const {
+    o->max_output_rows = max_output_rows;
+    o->step_budget = max_steps;
+    o->max_wall_time = max_wall_time;
+  }
+};
+
+/// Bad input (exit 2) when the run would write more rows than the options allow.
+void CheckRunSize(const ScenarioSource& src, const uvs::SimulationOptions& o, const uvs::Scenario& s) {
+  if (const std::optional<uvs::RunSizeRefusal> r = uvs::CheckRunSize(o, s))
+    throw uvs::InputError(src.file.empty() ? "preset:" + src.preset : src.file, 0, r->key, r->expected, r->found);
+}
+
+bool RunDidNotFinish(uvs::SimulationStatus st) {
+  return st == uvs::SimulationStatus::kStopped || st == uvs::SimulationStatus::kFailed ||
+         st == uvs::SimulationStatus::kBudgetExceeded;
+}
+
 void PrintWarnings(const uvs::Scenario& s) {
   for (const std::string& w : s.warnings) std::cerr << "uvs: warning: " << w << "\n";
 }
@@ -100,10 +134,12 @@ int RunModel(const ScenarioSource& src, const std::string& q_text, const std::st
 }
 
 int RunSimulate(const ScenarioSource& src, const std::string& out, const std::string& jacobian,
-                bool verify) {
+                bool verify, const RunLimits& limits) {
   const uvs::Scenario s = src.Load();
   PrintWarnings(s);
   uvs::SimulationOptions options;
+  limits.ApplyTo(&options);
+  CheckRunSize(src, options, s);
   options.jacobian = jacobian == "fd" ? uvs::JacobianMode::kFiniteDifference : uvs::JacobianMode::kAutoDiff;
   uvs::SimulationResult result;
   uvs::Simulate(options, s, &result);
@@ -117,7 +153,7 @@ int RunSimulate(const ScenarioSource& src, const std::string& out, const std::st
   uvs::WriteSimulationOutput(out, s, result, extra);
   std::cout << s.name << ": " << result.summary.BriefReport() << " -> " << out << "\n";
   const uvs::SimulationStatus st = result.summary.status;
-  if (st == uvs::SimulationStatus::kStopped || st == uvs::SimulationStatus::kFailed) {
+  if (RunDidNotFinish(st)) {
     std::cerr << "uvs: " << result.summary.reason << "\n";
     return kRunStopped;
   }
@@ -168,6 +204,7 @@ struct VerifyArgs {
   ScenarioSource src;
   std::string trajectory, out;
   uvs::VerifyOptions options;
+  RunLimits limits;
 };
 
 int RunVerify(const VerifyArgs& a) {
@@ -182,7 +219,10 @@ int RunVerify(const VerifyArgs& a) {
   } else {
     s = a.src.Load();
     PrintWarnings(s);
-    uvs::Simulate(uvs::SimulationOptions{}, s, &sim);
+    uvs::SimulationOptions options;
+    a.limits.ApplyTo(&options);
+    CheckRunSize(a.src, options, s);
+    uvs::Simulate(options, s, &sim);
   }
   uvs::VerifyReport report;
   uvs::Verify(a.options, s, sim, &report);
@@ -389,6 +429,8 @@ int main(int argc, char** argv) {
   simulate->add_flag("--verify", sim_verify, "also run uvs verify and put its results in summary.json");
   simulate->add_option("--jacobian", sim_jacobian, "exact (autodiff) or CVODE difference quotients (fd)")
       ->check(CLI::IsMember({"autodiff", "fd"}));
+  RunLimits sim_limits;
+  sim_limits.AddTo(simulate);
 
   IdentifyArgs id;
   id.options.num_threads = std::max(1u, std::thread::hardware_concurrency());
@@ -424,6 +466,7 @@ int main(int argc, char** argv) {
   verify->add_option("--starts", va.options.starts, "certificate: multi-start count");
   verify->add_option("--seed", va.options.seed, "certificate: seed of the start grid");
   verify->add_flag("!--no-certificate", va.options.certificate, "skip the certified region");
+  va.limits.AddTo(verify);
 
   TuneArgs ta;
   CLI::App* tune = app.add_subcommand("tune", "tune Kp, Kv, K1, K2 for convergence time (NLopt over simulations)");
@@ -471,7 +514,7 @@ int main(int argc, char** argv) {
 
   try {
     if (model->parsed()) return RunModel(model_src, q_text, dq_text, model_out);
-    if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian, sim_verify);
+    if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian, sim_verify, sim_limits);
     if (verify->parsed()) return RunVerify(va);
     if (identify->parsed()) return RunIdentify(id);
     if (tune->parsed()) return RunTune(ta);

@@ -23,14 +23,34 @@ void Factor(const Matrix12d& top, const Eigen::MatrixBase<Rows>& rows, Matrix12d
   *R = qr.matrixQR().topRows<kThetaSize>().triangularView<Eigen::Upper>();
 }
 
-// Singular values of the column-scaled stack whose factor is R.
+}  // namespace
+}  // namespace uvs
+
+// LAPACK (reference, Debian liblapack): values only, bidiagonalization and dqds; no heap, the
+// workspace is the caller's. Four times faster than Eigen's JacobiSVD on 12 x 12 here, and the
+// removal costs take one per kept sample.
+extern "C" void dgesvd_(const char* jobu, const char* jobvt, const int* m, const int* n, double* a,
+                        const int* lda, double* s, double* u, const int* ldu, double* vt,
+                        const int* ldvt, double* work, const int* lwork, int* info);
+
+namespace uvs {
+namespace {
+
+// Singular values (descending) of the column-scaled stack whose factor is R.
 Eigen::Matrix<double, kThetaSize, 1> ScaledSingularValues(const Matrix12d& R) {
   Matrix12d Rs = R;
   for (int c = 0; c < kThetaSize; ++c) {
     const double nrm = Rs.col(c).norm();
     if (nrm > 0.0) Rs.col(c) /= nrm;
   }
-  return Eigen::JacobiSVD<Matrix12d>(Rs).singularValues();
+  Eigen::Matrix<double, kThetaSize, 1> sv;
+  const int n = kThetaSize, one = 1, lwork = 8 * kThetaSize;
+  double work[8 * kThetaSize], unused = 0.0;
+  int info = 0;
+  Matrix12d A = Rs;  // overwritten
+  dgesvd_("N", "N", &n, &n, A.data(), &n, sv.data(), &unused, &one, &unused, &one, work, &lwork, &info);
+  if (info != 0) return Eigen::JacobiSVD<Matrix12d>(Rs).singularValues();  // dqds did not converge
+  return sv;
 }
 
 double Sigma11OfFactor(const Matrix12d& R, int rows) {

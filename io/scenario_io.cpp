@@ -11,6 +11,7 @@
 #include <toml++/toml.h>
 
 #include "core/format.hpp"
+#include "core/history.hpp"
 #include "io/presets_data.hpp"
 
 namespace uvs {
@@ -461,7 +462,12 @@ void ReadAdaptation(const Reader& rd, const toml::table* t, Scenario* s) {
   a.history = h == "current" ? HistoryMode::kCurrent
               : h == "recorded" ? HistoryMode::kRecorded : HistoryMode::kOffline;
   a.record_period = rd.Positive(*t, "adaptation", "record_period", 0.1);
-  a.record_max = static_cast<int>(rd.Integer(*t, "adaptation", "record_max", 20, 1));
+  const long long record_max = rd.Integer(*t, "adaptation", "record_max", 20, 1);
+  if (record_max > kRecordMaxLimit)  // checked before the narrowing to int
+    rd.Fail(t->get("record_max"), "adaptation.record_max",
+            "an integer from 1 to " + std::to_string(kRecordMaxLimit) + " (README \"Resource limits\")",
+            std::to_string(record_max));
+  a.record_max = static_cast<int>(record_max);
   const toml::node* samples = t->get("samples");
   if (a.history == HistoryMode::kOffline && !samples)
     rd.Fail(t, "adaptation.samples", "[[adaptation.samples]] tables (history = \"offline\")", "none");
@@ -471,6 +477,10 @@ void ReadAdaptation(const Reader& rd, const toml::table* t, Scenario* s) {
     const toml::array* arr = samples->as_array();
     if (!arr || arr->empty() || !arr->is_array_of_tables())
       rd.Fail(samples, "adaptation.samples", "an array of tables [[adaptation.samples]]", Describe(*samples));
+    if (arr->size() > static_cast<std::size_t>(kRecordMaxLimit))
+      rd.Fail(samples, "adaptation.samples",
+              "at most " + std::to_string(kRecordMaxLimit) + " samples (README \"Resource limits\")",
+              std::to_string(arr->size()) + " samples");
     const int n = s->robot.n(), p = s->features.p();
     for (std::size_t i = 0; i < arr->size(); ++i) {
       const toml::table& st = *(*arr)[i].as_table();

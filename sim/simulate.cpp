@@ -133,7 +133,7 @@ class Simulator {
  public:
   Simulator(const SimulationOptions& options, const Scenario& s)
       : opt_(options), sc_(s), n_(s.robot.n()), p_(s.features.p()), nx_(2 * n_ + kThetaSize),
-        noise_(s.noise.seed), history_(s.adaptation.record_max) {
+        noise_(s.noise.seed), history_(HistoryCapacity(s.adaptation), s.features.p()) {
     plant_.robot = &sc_.robot;
     plant_.features = &sc_.features;
     plant_.theta = sc_.camera.Theta();
@@ -203,6 +203,8 @@ class Simulator {
   Matrix12d YtY_current_ = Matrix12d::Zero();  // current rows of the held measurement
   VectorNd q_prev_joint_;
   SampleHistory history_;
+  HistoryLog history_log_;  // every sample ever kept (history.csv)
+  HistoryChange change_;
 
   std::vector<RawRow> rows_;
   double max_error_ = 0.0;
@@ -407,7 +409,8 @@ void Simulator::ProcessInstants(double t, const double* x, bool first) {
         ComputeKinematics(sc_.robot, in_force_.q, &rd);
         FeatureData<double> fd;
         ComputeFeatures(sc_.features, rd, &fd);
-        history_changed = history_.Offer(t, in_force_.q, fd, in_force_.xi);
+        history_changed = history_.Offer(t, in_force_.q, fd, in_force_.xi, &change_);
+        history_log_.Record(change_, t, in_force_.q, fd, in_force_.xi);
         while (k_record_ * sc_.adaptation.record_period <= t + eps) ++k_record_;
       }
     }
@@ -418,7 +421,9 @@ void Simulator::ProcessInstants(double t, const double* x, bool first) {
     ComputeKinematics(sc_.robot, q, &rd);
     FeatureData<double> fd;
     ComputeFeatures(sc_.features, rd, &fd);
-    history_changed = history_.Offer(t, q, fd, ProjectFeatures(sc_.robot, sc_.features, plant_.theta, q).xi);
+    const Eigen::VectorXd xi = ProjectFeatures(sc_.robot, sc_.features, plant_.theta, q).xi;
+    history_changed = history_.Offer(t, q, fd, xi, &change_);
+    history_log_.Record(change_, t, q, fd, xi);
   }
   if (history_changed || first) ctrl_.YtY_history = history_.YtY();
   if (sampled_) held_.YtY = (have_measurement_ ? YtY_current_ : Matrix12d::Zero()) + ctrl_.YtY_history;
@@ -474,7 +479,8 @@ void Simulator::Run(SimulationResult* result) {
       ComputeKinematics(sc_.robot, smp.q, &rd);
       FeatureData<double> fd;
       ComputeFeatures(sc_.features, rd, &fd);
-      history_.Add(smp.t, smp.q, fd, smp.pixels);
+      history_.Add(smp.t, smp.q, fd, smp.pixels, &change_);
+      history_log_.Record(change_, smp.t, smp.q, fd, smp.pixels);
     }
   }
 
@@ -591,7 +597,14 @@ void Simulator::Run(SimulationResult* result) {
                        (cvode_message_.empty() ? "" : " [" + cvode_message_ + "]");
           break;
         }
-        if (++steps_taken > opt_.max_steps) {
+        // The budgets (sim/budget.hpp): a hopeless stiff run ends in a second with the reason.
+        if (BudgetExceeded(opt_, sc_, ++steps_taken, sum.solver.restarts, t,
+                           std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(),
+                           &sum.reason)) {
+          sum.status = SimulationStatus::kBudgetExceeded;
+          break;
+        }
+        if (steps_taken > opt_.max_steps) {
           sum.status = SimulationStatus::kFailed;
           sum.reason = "failed: more than " + std::to_string(opt_.max_steps) + " steps by t = " + Fmt(t) + " s";
         }
@@ -774,7 +787,7 @@ void Simulator::Derive(SimulationResult* result) {
     // Not recorded: V at the ends still goes into the summary.
     result->summary.V0 = result->summary.V_final = std::numeric_limits<double>::quiet_NaN();
   }
-  result->history = history_.samples();
+  result->history = history_log_.samples();
 }
 
 }  // namespace
@@ -785,6 +798,8 @@ bool SimulationOptions::IsValid(std::string* why) const {
     return false;
   };
   if (max_steps < 1) return fail("max_steps must be >= 1");
+  if (max_output_rows < 1) return fail("max_output_rows must be >= 1");
+  if (!(max_wall_time >= 0.0) || !std::isfinite(max_wall_time)) return fail("max_wall_time must be >= 0 and finite");
   if (!(min_depth > 0.0)) return fail("min_depth must be > 0");
   if (!(convergence_time_tol > 0.0)) return fail("convergence_time_tol must be > 0");
   return true;
@@ -797,6 +812,7 @@ const char* ToString(SimulationStatus s) {
     case SimulationStatus::kNotConverged: return "not_converged";
     case SimulationStatus::kStopped: return "stopped";
     case SimulationStatus::kFailed: return "failed";
+    case SimulationStatus::kBudgetExceeded: return "budget_exceeded";
   }
   return "unknown";
 }
@@ -822,6 +838,11 @@ void Simulate(const SimulationOptions& options, const Scenario& scenario, Simula
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("SimulationOptions: " + why);
   *result = SimulationResult{};
+  if (const std::optional<RunSizeRefusal> refused = CheckRunSize(options, scenario)) {
+    result->summary.status = SimulationStatus::kBudgetExceeded;
+    result->summary.reason = "budget_exceeded: refused before the run: " + refused->Message();
+    return;
+  }
   Simulator sim(options, scenario);
   try {
     sim.Run(result);

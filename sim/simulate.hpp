@@ -11,6 +11,7 @@
 #include "core/scenario.hpp"
 #include "sim/closed_loop.hpp"
 #include "core/history.hpp"
+#include "sim/budget.hpp"
 
 namespace uvs {
 
@@ -21,7 +22,14 @@ enum class JacobianMode {
 
 struct SimulationOptions {
   JacobianMode jacobian = JacobianMode::kAutoDiff;
-  long max_steps = 5'000'000;     ///< CVODE steps over the whole run
+  long max_steps = 5'000'000;     ///< CVODE steps over the whole run (beyond: status failed)
+  /// Resource bounds (sim/budget.hpp; README "Resource limits"). A run whose trajectory.csv or
+  /// history.csv could get more rows than this is refused before it starts.
+  long max_output_rows = 1'000'000;
+  /// Steps allowed before status budget_exceeded: > 0 a total, 0 = paced by the simulated time
+  /// reached (BudgetExceeded in sim/budget.hpp), < 0 = none.
+  long step_budget = 0;
+  double max_wall_time = 0.0;     ///< s of integration before budget_exceeded; 0 = no limit
   double min_depth = 1e-3;        ///< m; "depth reaching 0" is detected here, before the
                                   ///< projection's singularity at z = 0
   double convergence_time_tol = 1e-6;  ///< s; crossings located on the dense output
@@ -31,8 +39,10 @@ struct SimulationOptions {
   bool IsValid(std::string* why) const;
 };
 
-enum class SimulationStatus { kNotRun, kConverged, kNotConverged, kStopped, kFailed };
-const char* ToString(SimulationStatus s);  ///< "not_run", "converged", ...
+/// kBudgetExceeded: refused before the run (too many output rows) or stopped by the step or
+/// wall-time budget; like kStopped and kFailed, the run did not reach its end.
+enum class SimulationStatus { kNotRun, kConverged, kNotConverged, kStopped, kFailed, kBudgetExceeded };
+const char* ToString(SimulationStatus s);  ///< "not_run", "converged", ..., "budget_exceeded"
 
 struct SolverStats {
   long steps = 0, rhs_evals = 0, jac_evals = 0, error_test_fails = 0, nonlinear_conv_fails = 0;

@@ -36,7 +36,7 @@ add_executable(test_reports reports/test_report.cpp)
 target_link_libraries(test_reports PRIVATE uvs_reports uvs_io uvs_verify uvs_identify GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(test_reports DISCOVERY_TIMEOUT 60)
 
-add_executable(test_cli cli/test_cli.cpp)
+add_executable(test_cli cli/test_cli.cpp cli/test_cli_limits.cpp)
 target_compile_definitions(test_cli PRIVATE UVS_EXE="$<TARGET_FILE:uvs>"
                            UVS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_link_libraries(test_cli PRIVATE uvs_io GTest::gtest_main)

@@ -91,7 +91,8 @@ RunOutcome RunOne(const TuneOptions& o, const Scenario& s) {
   RunOutcome out;
   out.band = s.sim.converged_px;
   out.final_error = m.final_error_px;
-  out.stopped = m.status == SimulationStatus::kStopped || m.status == SimulationStatus::kFailed;
+  out.stopped = m.status == SimulationStatus::kStopped || m.status == SimulationStatus::kFailed ||
+                m.status == SimulationStatus::kBudgetExceeded;
   if (m.status == SimulationStatus::kConverged && m.convergence_time_s) out.time = *m.convergence_time_s;
   auto excess = [&](const std::string& name, double ratio) {
     out.used[name] = std::max(out.used.count(name) ? out.used[name] : 0.0, ratio);

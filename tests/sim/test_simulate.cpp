@@ -558,5 +558,42 @@ TEST(Simulate, RightHandSideDoesNotAllocate) {
   EXPECT_TRUE(f.allFinite());
 }
 
+TEST(Simulate, SampleHistoryOfferAndAddDoNotAllocate) {
+  // The controller owns a SampleHistory: after construction, offering and adding touch only
+  // its fixed-capacity storage, through the fill, the replacements and the removal costs.
+  const Scenario s = LoadScenarioPreset("thesis-sim2");
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  std::vector<VectorNd> qs;
+  std::vector<FeatureData<double>> fds;
+  std::vector<Eigen::VectorXd> pxs;
+  for (int k = 0; k < 300; ++k) {
+    VectorNd q = s.task.q0;
+    for (int i = 0; i < q.size(); ++i) q(i) += u(rng);
+    RobotData<double> rd;
+    ComputeKinematics(s.robot, q, &rd);
+    FeatureData<double> fd;
+    ComputeFeatures(s.features, rd, &fd);
+    qs.push_back(q);
+    fds.push_back(fd);
+    pxs.push_back(ProjectFeatures(s.robot, s.features, s.camera.Theta(), q).xi);
+  }
+  SampleHistory h(40, s.features.p()), offline(10, s.features.p());
+  HistoryChange c;
+  int replaced = 0;
+  const long before = g_allocations.load();
+  for (std::size_t k = 0; k < qs.size(); ++k) {
+    h.Offer(0.01 * k, qs[k], fds[k], pxs[k], &c);
+    replaced += c.removed_id >= 0;
+    if (k < 12) offline.Add(0.01 * k, qs[k], fds[k], pxs[k], &c);
+  }
+  const long allocations = g_allocations.load() - before;
+  EXPECT_EQ(allocations, 0);
+  EXPECT_EQ(h.kept(), 40);
+  EXPECT_EQ(offline.kept(), 10);
+  EXPECT_GT(replaced, 0);  // the replacement path ran
+  EXPECT_EQ(h.Rank().rank, 11);
+}
+
 }  // namespace
 }  // namespace uvs
