@@ -12,16 +12,16 @@
 
 namespace {
 
-struct Run {
+struct UvsRun {
   int code = -1;
   std::string out, err;
 };
 
-Run Uvs(const std::string& args) {
+UvsRun Uvs(const std::string& args) {
   static const std::string dir = uvs::TempDir("uvs_limits_");
   const std::string out = dir + "/stdout", err = dir + "/stderr";
   const int status = std::system((std::string(UVS_EXE) + " " + args + " >" + out + " 2>" + err).c_str());
-  Run r;
+  UvsRun r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   r.out = uvs::Slurp(out);
   r.err = uvs::Slurp(err);
@@ -35,24 +35,24 @@ bool Has(const std::string& text, const std::string& what) { return text.find(wh
 TEST(CliLimits, OversizedOutputIsRefusedBeforeTheRun) {
   // 1e15 rows: before the bound this grew memory until bad_alloc (58 s).
   const std::string dir = uvs::TempDir("uvs_limits_") + "/huge";
-  const Run r = Uvs("simulate --preset thesis-sim2 --set sim.duration=1e6 --set sim.output_period=1e-9 -o " + dir);
+  const UvsRun r = Uvs("simulate --preset thesis-sim2 --set sim.duration=1e6 --set sim.output_period=1e-9 -o " + dir);
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_TRUE(Has(r.err, "sim.output_period")) << r.err;
   EXPECT_TRUE(Has(r.err, "--max-output-rows")) << r.err;
   EXPECT_TRUE(Has(r.err, "1e+15 rows")) << r.err;
   EXPECT_FALSE(Exists(dir + "/summary.json"));
   // Sampled: a row at every camera instant counts too.
-  const Run cam = Uvs("simulate --preset thesis-sim2 --set sim.mode=sampled --set sim.sample_period=1e-6 "
+  const UvsRun cam = Uvs("simulate --preset thesis-sim2 --set sim.mode=sampled --set sim.sample_period=1e-6 "
                       "--set sim.duration=2 -o " + dir);
   EXPECT_EQ(cam.code, 2) << cam.err;
   EXPECT_TRUE(Has(cam.err, "sim.sample_period")) << cam.err;
   // A history candidate every 100 ns.
-  const Run rec = Uvs("simulate --preset thesis-sim2 --set adaptation.history=recorded "
+  const UvsRun rec = Uvs("simulate --preset thesis-sim2 --set adaptation.history=recorded "
                       "--set adaptation.record_period=1e-7 --set sim.duration=1 -o " + dir);
   EXPECT_EQ(rec.code, 2) << rec.err;
   EXPECT_TRUE(Has(rec.err, "adaptation.record_period")) << rec.err;
   // verify runs a simulation too.
-  const Run ver = Uvs("verify --preset thesis-sim2 --set sim.duration=1e6 --set sim.output_period=1e-9");
+  const UvsRun ver = Uvs("verify --preset thesis-sim2 --set sim.duration=1e6 --set sim.output_period=1e-9");
   EXPECT_EQ(ver.code, 2) << ver.err;
   EXPECT_TRUE(Has(ver.err, "sim.output_period")) << ver.err;
 }
@@ -60,17 +60,17 @@ TEST(CliLimits, OversizedOutputIsRefusedBeforeTheRun) {
 TEST(CliLimits, TheFlagMovesTheRowLimit) {
   const std::string dir = uvs::TempDir("uvs_limits_") + "/rows";
   // 0.5 s every 10 ms: 51 rows and the final one.
-  const Run small = Uvs("simulate --preset thesis-sim2 --set sim.duration=0.5 --max-output-rows 40 -o " + dir);
+  const UvsRun small = Uvs("simulate --preset thesis-sim2 --set sim.duration=0.5 --max-output-rows 40 -o " + dir);
   EXPECT_EQ(small.code, 2) << small.err;
   EXPECT_TRUE(Has(small.err, "52 rows")) << small.err;
-  const Run ok = Uvs("simulate --preset thesis-sim2 --set sim.duration=0.5 --max-output-rows 52 -o " + dir);
+  const UvsRun ok = Uvs("simulate --preset thesis-sim2 --set sim.duration=0.5 --max-output-rows 52 -o " + dir);
   EXPECT_EQ(ok.code, 0) << ok.err;
 }
 
 TEST(CliLimits, RecordMaxIsBounded) {
   const std::string dir = uvs::TempDir("uvs_limits_") + "/rmax";
   for (const char* v : {"1001", "100000", "4294967296"}) {
-    const Run r = Uvs(std::string("simulate --preset thesis-sim2 --set adaptation.history=recorded "
+    const UvsRun r = Uvs(std::string("simulate --preset thesis-sim2 --set adaptation.history=recorded "
                                   "--set adaptation.record_max=") + v + " -o " + dir);
     EXPECT_EQ(r.code, 2) << v << ": " << r.err;
     EXPECT_TRUE(Has(r.err, "adaptation.record_max")) << r.err;
@@ -84,11 +84,11 @@ TEST(CliLimits, RecordMaxIsBounded) {
 TEST(CliLimits, HopelessStiffRunsStopWithTheStepBudget) {
   const std::string base = "simulate --preset thesis-sim2 --max-steps 3000 -o ";
   const std::string dir = uvs::TempDir("uvs_limits_");
-  const Run normal = Uvs(base + dir + "/normal");
+  const UvsRun normal = Uvs(base + dir + "/normal");
   EXPECT_EQ(normal.code, 0) << normal.err;
   for (const char* set : {"camera.au=4.3e9", "gains.Kp=1e6", "gains.K1=1e-12"}) {
     const std::string out = dir + "/" + set;
-    const Run r = Uvs(base + out + " --set " + set);
+    const UvsRun r = Uvs(base + out + " --set " + set);
     EXPECT_EQ(r.code, 3) << set << ": " << r.err;
     EXPECT_TRUE(Has(r.err, "budget_exceeded: more than 3000 steps")) << set << ": " << r.err;
     EXPECT_TRUE(Has(r.err, "--max-steps")) << r.err;
@@ -100,7 +100,7 @@ TEST(CliLimits, HopelessStiffRunsStopWithTheStepBudget) {
 TEST(CliLimits, WallTimeBudget) {
   const std::string out = uvs::TempDir("uvs_limits_") + "/wall";
   // One step of thesis-sim2 (an exact Jacobian: 70 us) already takes longer than 1 us.
-  const Run r = Uvs("simulate --preset thesis-sim2 --max-wall-time 1e-6 -o " + out);
+  const UvsRun r = Uvs("simulate --preset thesis-sim2 --max-wall-time 1e-6 -o " + out);
   EXPECT_EQ(r.code, 3) << r.err;
   EXPECT_TRUE(Has(r.err, "budget_exceeded: wall time")) << r.err;
   EXPECT_TRUE(Has(r.err, "--max-wall-time")) << r.err;
