@@ -12,6 +12,7 @@
 #include <toml++/toml.h>
 
 #include "core/format.hpp"
+#include "core/history.hpp"
 #include "io/presets_data.hpp"
 #include "io/tune_io.hpp"
 
@@ -517,9 +518,8 @@ void ReadAdaptation(const Reader& rd, const toml::table* t, Scenario* s) {
   a.history = h == "current" ? HistoryMode::kCurrent
               : h == "recorded" ? HistoryMode::kRecorded : HistoryMode::kOffline;
   a.record_period = rd.Positive(*t, "adaptation", "record_period", 0.1);
-  // Range-checked as an int here; an upper bound on the history's size belongs to the run's
-  // resource limits (issue 11 item 5) and is checked there.
-  a.record_max = static_cast<int>(rd.Integer(*t, "adaptation", "record_max", 20, 1));
+  // Bounded before the narrowing to int: the history's capacity is allocated up front.
+  a.record_max = static_cast<int>(rd.Integer(*t, "adaptation", "record_max", 20, 1, kRecordMaxLimit));
   const toml::node* samples = t->get("samples");
   if (a.history == HistoryMode::kOffline && !samples)
     rd.Fail(t, "adaptation.samples", "[[adaptation.samples]] tables (history = \"offline\")", "none");
@@ -529,6 +529,10 @@ void ReadAdaptation(const Reader& rd, const toml::table* t, Scenario* s) {
     const toml::array* arr = samples->as_array();
     if (!arr || arr->empty() || !arr->is_array_of_tables())
       rd.Fail(samples, "adaptation.samples", "an array of tables [[adaptation.samples]]", Describe(*samples));
+    if (arr->size() > static_cast<std::size_t>(kRecordMaxLimit))
+      rd.Fail(samples, "adaptation.samples",
+              "at most " + std::to_string(kRecordMaxLimit) + " samples (README \"Resource limits\")",
+              std::to_string(arr->size()) + " samples");
     const int n = s->robot.n(), p = s->features.p();
     for (std::size_t i = 0; i < arr->size(); ++i) {
       const toml::table& st = *(*arr)[i].as_table();
