@@ -42,8 +42,13 @@ target_link_libraries(uvs_identify PUBLIC uvs_core PRIVATE Ceres::ceres)
 # ---- verify: numeric checks of the proofs
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
-add_library(uvs_verify verify/lyapunov.cpp verify/verify.cpp verify/certificate.cpp)
-target_link_libraries(uvs_verify PUBLIC uvs_sim PRIVATE PkgConfig::IPOPT Ceres::ceres)
+find_package(Boost 1.71 REQUIRED)  # Boost.Interval (header only): the certificate's proven bound
+add_library(uvs_verify verify/lyapunov.cpp verify/verify.cpp verify/certificate.cpp verify/boundary_search.cpp
+  verify/branch_and_bound.cpp)
+target_link_libraries(uvs_verify PUBLIC uvs_sim Boost::headers PRIVATE PkgConfig::IPOPT Ceres::ceres)
+# Directed rounding: the compiler must not fold or move floating point operations across the
+# rounding-mode switches (verify/interval.hpp).
+set_source_files_properties(verify/branch_and_bound.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
 
 # ---- tune: gains by NLopt over many simulations
 find_package(NLopt REQUIRED)

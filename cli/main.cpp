@@ -421,7 +421,11 @@ int main(int argc, char** argv) {
   verify->add_flag("--strict", va.options.strict, "sampled/noisy/delayed runs: the identity and V's rise are checks");
   verify->add_option("--margin", va.options.margin_px, "certificate: image border margin (px)");
   verify->add_option("--min-depth", va.options.min_depth, "certificate: minimum depth (m)");
-  verify->add_option("--starts", va.options.starts, "certificate: multi-start count");
+  verify->add_option("--starts", va.options.starts, "certificate: Ipopt starts per constraint surface (1-4)");
+  verify->add_option("--certificate-budget", va.options.certificate_budget_s,
+                     "certificate: wall time in seconds (the proven bound holds whenever it stops)");
+  verify->add_option("--certificate-gap", va.options.certificate_gap,
+                     "certificate: stop at this relative gap between the proven bound and the witness");
   verify->add_option("--seed", va.options.seed, "certificate: seed of the start grid");
   verify->add_flag("!--no-certificate", va.options.certificate, "skip the certified region");
 

@@ -44,12 +44,22 @@ nlohmann::json VerifyJson(const Scenario& s, const SimulationResult& sim, const 
   j["certificate"] = {{"computed", c.computed},
                       {"reason", c.reason},
                       {"note", c.note},
-                      {"c_star", c.computed ? JsonNumber(c.c_star) : nlohmann::json()},
+                      {"c_star", c.computed && !c.boundary_empty ? JsonNumber(c.c_star) : nlohmann::json()},
+                      {"proven", c.proven},
+                      {"c_star_lower", c.computed && !c.boundary_empty ? JsonNumber(c.c_star_lower) : nlohmann::json()},
+                      {"c_star_upper", c.has_upper ? JsonNumber(c.c_star_upper) : nlohmann::json()},
+                      {"gap_relative", c.has_upper ? JsonNumber(c.gap_relative) : nlohmann::json()},
+                      {"boundary_empty", c.boundary_empty},
+                      {"search_status", c.search_status},
+                      {"boxes_processed", c.boxes_processed},
+                      {"boxes_open", c.boxes_open},
+                      {"boxes_per_second", JsonNumber(c.boxes_per_second)},
+                      {"wall_time_s", JsonNumber(c.wall_time_s)},
                       {"lambda", c.computed ? JsonNumber(c.lambda) : nlohmann::json()},
                       {"V0", c.computed ? JsonNumber(c.V0) : nlohmann::json()},
                       {"c_lambda", c.computed ? JsonNumber(c.c_lambda) : nlohmann::json()},
                       {"certified", c.certified},
-                      {"boundary_q", c.computed ? JsonArray(c.boundary_q) : nlohmann::json()},
+                      {"boundary_q", c.has_upper ? JsonArray(c.boundary_q) : nlohmann::json()},
                       {"boundary_constraint", c.boundary_constraint},
                       {"boundary_residual", JsonNumber(c.boundary_residual)},
                       {"K1_max", Opt(c.K1_max)},
@@ -72,8 +82,12 @@ std::string VerifyTable(const VerifyReport& r) {
   os << "diagnosis: " << r.diagnosis.state << " (" << r.diagnosis.note << ")\n";
   const Certificate& c = r.certificate;
   if (c.computed) {
-    std::snprintf(line, sizeof line, "certificate: %s (c* = %.6g, lambda = %.6g, V_lambda(x0) = %.6g vs %.6g)\n",
-                  c.certified ? "certified" : "not certified", c.c_star, c.lambda, c.V0, c.c_lambda);
+    std::snprintf(line, sizeof line,
+                  "certificate: %s (c* >= %.6g proven, <= %.6g witness, gap %.3g%%; lambda = %.6g, V_lambda(x0) = %.6g "
+                  "vs %.6g; %ld boxes, %s)\n",
+                  c.certified ? "certified" : "not certified", c.c_star_lower, c.has_upper ? c.c_star_upper : NAN,
+                  c.has_upper ? 100 * c.gap_relative : NAN, c.lambda, c.V0, c.c_lambda, c.boxes_processed,
+                  c.search_status.c_str());
     os << line;
   } else {
     os << "certificate: not computed (" << c.reason << ")\n";

@@ -35,8 +35,10 @@ struct VerifyOptions {
   bool certificate = true;
   double margin_px = 0.0;          ///< image border margin
   double min_depth = 0.05;         ///< m
-  int starts = 24;                 ///< multi-start count (seeded grid)
+  int starts = 4;                  ///< Ipopt starts per constraint surface, at scales 0.03 .. 1 rad from q0
   unsigned seed = 1;
+  double certificate_budget_s = 10.0;  ///< wall time of the whole certificate (Ipopt + branch and bound)
+  double certificate_gap = 1e-3;       ///< the branch and bound stops at this relative gap
   bool IsValid(std::string* why) const;
 };
 
@@ -67,19 +69,30 @@ struct Diagnosis {
 struct Certificate {
   bool computed = false;
   std::string reason;           ///< why not computed, or the outcome in words
-  double c_star = 0.0;          ///< min of the image term (lambda = 1) over the boundary
+  double c_star = 0.0;          ///< = c_star_lower: the value certification (and K1_max, angle_max) uses
+  double c_star_lower = 0.0;    ///< proven: min of the image term (lambda = 1) over the boundary >= this
+  bool has_upper = false;       ///< a witness was found
+  double c_star_upper = 0.0;    ///< E at a boundary configuration found numerically (boundary_q): c* <= this
+  double gap_relative = 0.0;    ///< (upper - lower) / upper
+  bool boundary_empty = false;  ///< proven: no configuration reaches the boundary
+  std::string proven = "c_star_lower";
+  std::string search_status;    ///< the branch and bound's: gap reached, search complete, time budget, box budget
+  long boxes_processed = 0, boxes_open = 0;
+  double boxes_per_second = 0.0, wall_time_s = 0.0;
   double lambda = 0.0;          ///< the best lambda
   double V0 = 0.0;              ///< V_lambda(x0) at that lambda
   double c_lambda = 0.0;        ///< lambda c_star
   bool certified = false;
-  VectorNd boundary_q;          ///< where the minimum was found
+  VectorNd boundary_q;          ///< the upper bound's witness
   std::string boundary_constraint;  ///< which constraint is active there
   int boundary_index = -1;          ///< 5 (point - 1) + side; side: u = m, u = W - m, v = m, v = H - m, depth
   double boundary_residual = 0.0;   ///< |g(boundary_q)|: how exactly it lies on the boundary
   std::optional<double> K1_max;     ///< the largest K1 that certifies (others fixed)
   std::optional<double> angle_max_deg;  ///< the largest initial parameter angle that certifies
   int starts = 0, converged_starts = 0;
-  std::string note = "numerical, not rigorous: a multi-start local search only bounds c* from above";
+  std::string note =
+      "c_star_lower is proven by interval branch and bound (outward-rounded arithmetic; libm sin/cos widened by 2 ulps); "
+      "c_star_upper is a numerical witness (Ipopt), checkable with uvs model --q";
 };
 
 struct VerifyReport {
