@@ -22,7 +22,9 @@ add_executable(test_identify identify/test_identify.cpp)
 target_link_libraries(test_identify PRIVATE uvs_identify GTest::gtest_main)
 gtest_discover_tests(test_identify DISCOVERY_TIMEOUT 60)
 
-add_executable(test_verify verify/test_verify.cpp)
+add_executable(test_verify verify/test_verify.cpp verify/test_certificate.cpp)
+# Interval operations under directed rounding (verify/interval.hpp).
+set_source_files_properties(verify/test_certificate.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
 target_link_libraries(test_verify PRIVATE uvs_verify uvs_io GTest::gtest_main)
 target_include_directories(test_verify PRIVATE ${CMAKE_SOURCE_DIR})
 gtest_discover_tests(test_verify DISCOVERY_TIMEOUT 60)

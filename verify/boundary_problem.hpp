@@ -61,9 +61,9 @@ template <class S> S Constraint(const BoundaryProblem& bp, const Numerators<S>& 
   const int i = j / kSides;
   switch (j % kSides) {
     case 0: return c.un[i] - S(bp.margin) * c.z[i];
-    case 1: return S(bp.width - bp.margin) * c.z[i] - c.un[i];
+    case 1: return (S(bp.width) - S(bp.margin)) * c.z[i] - c.un[i];  // W - m rounded as S rounds
     case 2: return c.vn[i] - S(bp.margin) * c.z[i];
-    case 3: return S(bp.height - bp.margin) * c.z[i] - c.vn[i];
+    case 3: return (S(bp.height) - S(bp.margin)) * c.z[i] - c.vn[i];
     default: return c.z[i] - S(bp.min_depth);
   }
 }
@@ -75,7 +75,7 @@ template <class S> S ImageTermOf(const BoundaryProblem& bp, const Numerators<S>&
   S E(0);
   for (int i = 0; i < bp.p; ++i) {
     const S Nu = c.un[i] - S(bp.xi_d(2 * i)) * c.z[i], Nv = c.vn[i] - S(bp.xi_d(2 * i + 1)) * c.z[i];
-    const S Q = S(bp.Kp(0, 0)) * Nu * Nu + S(bp.Kp(0, 1) + bp.Kp(1, 0)) * Nu * Nv + S(bp.Kp(1, 1)) * Nv * Nv;
+    const S Q = S(bp.Kp(0, 0)) * Nu * Nu + (S(bp.Kp(0, 1)) + S(bp.Kp(1, 0))) * Nu * Nv + S(bp.Kp(1, 1)) * Nv * Nv;
     E += S(0.5) * Q / c.z[i];
   }
   return E;
