@@ -163,6 +163,7 @@ Scenario CertifiableScenario(const std::vector<std::string>& extra = {}) {
 TEST(Verify, CertificateKeepsPerturbedStatesInsideTheImage) {
   const Scenario s = CertifiableScenario();
   VerifyOptions o;
+  o.certificate_budget_s = 3;  // enough for the default gap here; the bound is valid whenever it stops
   const Certificate c = CertifyRegion(o, s);
   ASSERT_TRUE(c.computed) << c.reason;
   ASSERT_TRUE(c.certified) << c.reason << ": V0 " << c.V0 << " vs " << c.c_lambda;
@@ -175,7 +176,10 @@ TEST(Verify, CertificateKeepsPerturbedStatesInsideTheImage) {
                           s.camera.height - im.xi(2 * point + 1), im.z(point) - o.min_depth};
   EXPECT_NEAR(value[side], 0.0, 1e-6);
   EXPECT_GT(im.z.minCoeff(), o.min_depth - 1e-9);
-  EXPECT_NEAR(ImageTerm(s, c.boundary_q), c.c_star, 1e-9 * c.c_star);
+  // boundary_q is the upper bound's witness; certification uses the proven lower bound.
+  EXPECT_NEAR(ImageTerm(s, c.boundary_q), c.c_star_upper, 1e-9 * c.c_star_upper);
+  EXPECT_EQ(c.c_star, c.c_star_lower);
+  EXPECT_LE(c.c_star_lower, c.c_star_upper);
   // 50 initial states inside the same sublevel set {V_lambda < lambda c*} never leave the image.
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -198,7 +202,9 @@ TEST(Verify, CertificateKeepsPerturbedStatesInsideTheImage) {
 TEST(Verify, CertificateSaysWhatWouldCertify) {
   // The thesis's estimate: the parameter term dominates V, nothing certifies at K1 = 0.4.
   const Scenario s = LoadScenarioPreset("thesis-sim2", {"camera.image_size=[800, 1000]"});
-  const Certificate c = CertifyRegion(VerifyOptions{}, s);
+  VerifyOptions o;
+  o.certificate_budget_s = 3;
+  const Certificate c = CertifyRegion(o, s);
   ASSERT_TRUE(c.computed) << c.reason;
   EXPECT_FALSE(c.certified);
   ASSERT_TRUE(c.K1_max);
@@ -206,7 +212,7 @@ TEST(Verify, CertificateSaysWhatWouldCertify) {
   // And the largest K1 it names does certify (with the same c*), a slightly larger one not.
   const Scenario k = LoadScenarioPreset("thesis-sim2", {"camera.image_size=[800, 1000]",
                                                        "gains.K1=" + std::to_string(0.99 * *c.K1_max)});
-  const Certificate ck = CertifyRegion(VerifyOptions{}, k);
+  const Certificate ck = CertifyRegion(o, k);
   EXPECT_TRUE(ck.certified) << ck.V0 << " vs " << ck.c_lambda;
   ASSERT_TRUE(c.angle_max_deg);
   EXPECT_LT(*c.angle_max_deg, ThetaAngle(s.estimate.Theta(), s.camera.Theta()) * 180 / M_PI);
