@@ -204,26 +204,28 @@ void SearchBoundary(const BoundarySearchOptions& o, const BoundaryProblem& bp, c
     }
     for (const BoundaryPoint& p : per_surface)
       if (p.constraint >= 0) starts.push_back(p);
-    // Scales per surface, towards it.
+    // Scales per surface, towards it: every surface at the smallest scale first (near q0 first,
+    // and a time budget cut leaves the far starts out, not whole surfaces).
     const double scales[] = {0.03, 0.1, 0.3, 1.0};
     VecN<Jet> qj(n);
     for (int k = 0; k < n; ++k) qj(k) = Jet(q0(k), k);
     RobotData<Jet> ws;
     Numerators<Jet> cj;
     ComputeNumerators(bp, qj, &ws, &cj);
+    std::vector<VectorNd> toward(m, VectorNd(n));
     for (int j = 0; j < m; ++j) {
       const Jet g = Constraint(bp, cj, j);
-      VectorNd toward(n);
-      for (int k = 0; k < n; ++k) toward(k) = -g.v[k];
-      if (!(toward.norm() > 0)) toward.setOnes();
-      toward /= toward.norm();
-      for (int c = 0; c < std::min(o.starts_per_surface, 4); ++c) {
+      for (int k = 0; k < n; ++k) toward[j](k) = -g.v[k];
+      if (!(toward[j].norm() > 0)) toward[j].setOnes();
+      toward[j] /= toward[j].norm();
+    }
+    for (int c = 0; c < std::min(o.starts_per_surface, 4); ++c)
+      for (int j = 0; j < m; ++j) {
         VectorNd d(n);
-        for (int k = 0; k < n; ++k) d(k) = toward(k) + 0.5 * normal(rng) / std::sqrt(double(n));
+        for (int k = 0; k < n; ++k) d(k) = toward[j](k) + 0.5 * normal(rng) / std::sqrt(double(n));
         d /= d.norm();
         starts.push_back(BoundaryPoint{q0 + scales[c] * d, j, 0.0});
       }
-    }
   }
 
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();

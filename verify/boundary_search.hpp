@@ -6,7 +6,8 @@
 //   2. first crossings of the boundary along seeded rays from q0 (bisection), the lowest per
 //      surface, on the surface crossed;
 //   3. per surface, q0 + r d at the scales r = 0.03, 0.1, 0.3, 1 rad (`starts_per_surface`
-//      of them), d towards the surface (-grad g_a at q0) turned by a seeded random amount.
+//      of them, every surface at one scale before the next), d towards the surface (-grad g_a
+//      at q0) turned by a seeded random amount.
 // Numerical: a local search; only the branch and bound's bound is proven.
 #pragma once
 

@@ -3,6 +3,8 @@
 // thesis-experiment boundary that the old multi-start missed, and the sampler catches a search
 // that skips a constraint family. Compiled with -frounding-math (Interval operations).
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
 
@@ -167,6 +169,8 @@ RayMinimum RayOracle(const Scenario& s, double margin, double min_depth, int ray
   return best;
 }
 
+constexpr long kBoxes = 20000;  // per search (about 1 s of CPU)
+
 struct RandomCase {
   Scenario s;
   double margin, min_depth;
@@ -187,21 +191,24 @@ RandomCase MakeRandomCase(int seed) {
   return c;
 }
 
-double LowerBound(const RandomCase& c, double upper, double budget_s,
+// A box budget, not a time budget: the same result on a loaded machine.
+double LowerBound(const RandomCase& c, double upper, long max_boxes,
                   std::array<bool, kSides> sides = {{true, true, true, true, true}}) {
   const BoundaryProblem bp = BoundaryProblem::FromScenario(c.s, c.margin, c.min_depth);
   const VectorNd lo = c.s.task.q0.array() - (M_PI + 1e-6), hi = c.s.task.q0.array() + (M_PI + 1e-6);
   BranchAndBoundOptions o;
-  o.time_budget_s = budget_s;
+  o.time_budget_s = 120;  // a guard only
+  o.max_boxes = max_boxes;
   o.gap_target = 1e-2;
   o.sides = sides;
   BranchAndBoundSummary sum;
   BoundaryLowerBound(o, bp, lo, hi, upper, &sum);
+  if (std::getenv("UVS_TEST_VERBOSE")) std::printf("%s\n", sum.BriefReport().c_str());
   return sum.lower_bound;
 }
 
 TEST(Certificate, LowerBoundNeverExceedsSampledBoundaryValuesOnTwentyRandomScenarios) {
-  // Budget: about 1.5 s of search each (the bound is valid whenever it stops). The sampler's
+  // Budget: kBoxes boxes each (the bound is valid whenever it stops). The sampler's
   // minimum is an upper bound of c* up to the bisection's 1e-15 rad; the relative slack 1e-9 is
   // that times |grad E| / E with a wide margin.
   int depth_cases = 0, tested = 0, tight = 0;
@@ -212,8 +219,9 @@ TEST(Certificate, LowerBoundNeverExceedsSampledBoundaryValuesOnTwentyRandomScena
     ++tested;
     // Incumbent 2x the sampled minimum: the search must then raise its bound to c* itself,
     // past any sampled value if it were unsound.
-    const double lower = LowerBound(c, 2 * oracle.E, 1.5);
+    const double lower = LowerBound(c, 2 * oracle.E, kBoxes);
     EXPECT_LE(lower, oracle.E * (1 + 1e-9)) << "seed " << seed << ": side " << oracle.side;
+    if (std::getenv("UVS_TEST_VERBOSE")) std::printf("seed %d: lower %.6g sampled %.6g side %d\n", seed, lower, oracle.E, oracle.side);
     EXPECT_GE(lower, 0.0);
     tight += lower >= 0.9 * oracle.E;
     depth_cases += oracle.side == 4;
@@ -234,7 +242,7 @@ TEST(Certificate, TheSamplerCatchesABranchAndBoundThatSkipsAConstraintFamily) {
     ++cases[oracle.side];
     std::array<bool, kSides> sides{{true, true, true, true, true}};
     sides[oracle.side] = false;
-    const double mutant = LowerBound(c, 2 * oracle.E, 1.5, sides);
+    const double mutant = LowerBound(c, 2 * oracle.E, kBoxes, sides);
     caught[oracle.side] += mutant > oracle.E * (1 + 1e-9);
   }
   EXPECT_EQ(caught, cases);
@@ -249,7 +257,7 @@ TEST(Certificate, ThesisExperimentFindsTheBottomBorderTheMultiStartMissed) {
   VerifyOptions o;
   o.margin_px = 0;
   o.min_depth = 0.5;
-  o.certificate_budget_s = 8;
+  o.certificate_budget_s = 30;  // a guard: the search stops at the 1 % gap first (4 s here)
   o.certificate_gap = 1e-2;
   const Certificate c = CertifyRegion(o, s);
   ASSERT_TRUE(c.computed) << c.reason;

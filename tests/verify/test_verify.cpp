@@ -163,7 +163,7 @@ Scenario CertifiableScenario(const std::vector<std::string>& extra = {}) {
 TEST(Verify, CertificateKeepsPerturbedStatesInsideTheImage) {
   const Scenario s = CertifiableScenario();
   VerifyOptions o;
-  o.certificate_budget_s = 3;  // enough for the default gap here; the bound is valid whenever it stops
+  o.certificate_budget_s = 30;  // a guard: the search stops at the default gap (1e-3) well before
   const Certificate c = CertifyRegion(o, s);
   ASSERT_TRUE(c.computed) << c.reason;
   ASSERT_TRUE(c.certified) << c.reason << ": V0 " << c.V0 << " vs " << c.c_lambda;
@@ -203,7 +203,7 @@ TEST(Verify, CertificateSaysWhatWouldCertify) {
   // The thesis's estimate: the parameter term dominates V, nothing certifies at K1 = 0.4.
   const Scenario s = LoadScenarioPreset("thesis-sim2", {"camera.image_size=[800, 1000]"});
   VerifyOptions o;
-  o.certificate_budget_s = 3;
+  o.certificate_budget_s = 30;  // a guard: the search stops at the default gap first
   const Certificate c = CertifyRegion(o, s);
   ASSERT_TRUE(c.computed) << c.reason;
   EXPECT_FALSE(c.certified);
