@@ -234,7 +234,7 @@ void SearchBoundary(const BoundarySearchOptions& o, const BoundaryProblem& bp, c
   app->Options()->SetStringValue("hessian_approximation", "limited-memory");
   app->Options()->SetNumericValue("tol", 1e-9);
   app->Options()->SetNumericValue("constr_viol_tol", 1e-10);
-  app->Options()->SetIntegerValue("max_iter", 200);
+  app->Options()->SetIntegerValue("max_iter", 60);  // 3-7 variables: a converging start needs far fewer
   if (app->Initialize() != Ipopt::Solve_Succeeded) return;
   for (const BoundaryPoint& start : starts) {
     if (elapsed() > o.time_budget_s) break;

@@ -250,6 +250,20 @@ TEST(Certificate, TheSamplerCatchesABranchAndBoundThatSkipsAConstraintFamily) {
   EXPECT_GE(cases[0] + cases[1] + cases[2] + cases[3], 1);  // and at least one pixel family
 }
 
+TEST(Certificate, SixJointsStillGiveASoundBoundOnAShortBudget) {
+  // n > 3 (the N = kMaxJoints instantiation): far from closing in 3000 boxes, but still below
+  // every sampled boundary value.
+  RandomCase c{LoadScenarioPreset("thesis-sim2", {"robot.preset=\"puma560-std\"", "task.q0=[0.1,0.2,-0.1,0.1,0.2,0.1]",
+                                                  "task.desired_q=[0.15,0.25,-0.05,0.1,0.2,0.1]",
+                                                  "task.dq0=[0,0,0,0,0,0]", "camera.image_size=[800,1000]"}),
+               0.0, 0.3};
+  const RayMinimum oracle = RayOracle(c.s, c.margin, c.min_depth, 2000, 5);
+  ASSERT_GT(oracle.crossings, 0);
+  const double lower = LowerBound(c, oracle.E, 3000);
+  EXPECT_LE(lower, oracle.E * (1 + 1e-9));
+  EXPECT_GE(lower, 0.0);
+}
+
 TEST(Certificate, ThesisExperimentFindsTheBottomBorderTheMultiStartMissed) {
   // Issue 13: point 3 reaches v = 576 with E = 1.6367 at q = (1.795, -0.482, 0.816), where the old
   // search reported c* = 1.8713. The proven bound must lie below, and the witness too.

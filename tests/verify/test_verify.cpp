@@ -164,6 +164,7 @@ TEST(Verify, CertificateKeepsPerturbedStatesInsideTheImage) {
   const Scenario s = CertifiableScenario();
   VerifyOptions o;
   o.certificate_budget_s = 30;  // a guard: the search stops at the default gap (1e-3) well before
+  o.starts = 1;                 // Ipopt: one scale per surface (the branch and bound seeds the rest)
   const Certificate c = CertifyRegion(o, s);
   ASSERT_TRUE(c.computed) << c.reason;
   ASSERT_TRUE(c.certified) << c.reason << ": V0 " << c.V0 << " vs " << c.c_lambda;
@@ -204,6 +205,7 @@ TEST(Verify, CertificateSaysWhatWouldCertify) {
   const Scenario s = LoadScenarioPreset("thesis-sim2", {"camera.image_size=[800, 1000]"});
   VerifyOptions o;
   o.certificate_budget_s = 30;  // a guard: the search stops at the default gap first
+  o.starts = 1;
   const Certificate c = CertifyRegion(o, s);
   ASSERT_TRUE(c.computed) << c.reason;
   EXPECT_FALSE(c.certified);
