@@ -171,6 +171,8 @@ struct VerifyArgs {
 };
 
 int RunVerify(const VerifyArgs& a) {
+  std::string why;
+  if (!a.options.IsValid(&why)) throw uvs::InputError("uvs verify", 0, "", "valid options", why);
   uvs::Scenario s;
   uvs::SimulationResult sim;
   if (!a.trajectory.empty()) {

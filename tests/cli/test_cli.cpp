@@ -278,6 +278,9 @@ TEST(CliVerify, FailingCheckExitsOneAndTrajectoryIsReadBack) {
   const CommandResult r = Uvs("verify --trajectory " + dir + "/sim");
   EXPECT_EQ(r.code, 0) << r.out << r.err;
   EXPECT_EQ(Uvs("verify --trajectory " + dir + "/nothing").code, 2);
+  // Bad certificate options are bad input (2), before anything runs.
+  EXPECT_EQ(Uvs("verify --preset thesis-sim2 --certificate-budget 0").code, 2);
+  EXPECT_EQ(Uvs("verify --preset thesis-sim2 --certificate-gap 1.5").code, 2);
   EXPECT_EQ(Uvs("verify --trajectory " + dir + "/sim --preset thesis-sim2").code, 2);
 }
 
