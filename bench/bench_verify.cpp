@@ -5,6 +5,7 @@
 #include <benchmark/benchmark.h>
 
 #include "io/scenario_io.hpp"
+#include "verify/branch_and_bound.hpp"
 #include "verify/verify.hpp"
 
 namespace {
@@ -28,6 +29,25 @@ void BM_CertificateThesisExperiment(benchmark::State& state) {
 }
 // Gap targets 1 % and 0.1 %.
 BENCHMARK(BM_CertificateThesisExperiment)->Arg(100)->Arg(10)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// The branch and bound alone, given the witness's value (E = 1.26144) as incumbent: its CPU time
+// gives the boxes per CPU second.
+void BM_BranchAndBoundThesisExperiment(benchmark::State& state) {
+  const uvs::Scenario s = uvs::LoadScenarioPreset(
+      "thesis-experiment", {"sim.mode=continuous", "sim.velocity=exact", "noise.quantize=false"});
+  const uvs::BoundaryProblem bp = uvs::BoundaryProblem::FromScenario(s, 0.0, 0.5);
+  const uvs::VectorNd lo = s.task.q0.array() - (M_PI + 1e-6), hi = s.task.q0.array() + (M_PI + 1e-6);
+  uvs::BranchAndBoundOptions o;
+  o.time_budget_s = 30;
+  o.gap_target = state.range(0) * 1e-4;
+  uvs::BranchAndBoundSummary sum;
+  for (auto _ : state) uvs::BoundaryLowerBound(o, bp, lo, hi, 1.2614388709295958, &sum);
+  state.counters["c_star_lower"] = sum.lower_bound;
+  state.counters["boxes"] = static_cast<double>(sum.boxes_processed);
+  state.counters["boxes_per_cpu_s"] =
+      benchmark::Counter(static_cast<double>(sum.boxes_processed), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_BranchAndBoundThesisExperiment)->Arg(100)->Arg(10)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 
