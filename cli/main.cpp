@@ -423,7 +423,7 @@ int main(int argc, char** argv) {
   verify->add_flag("--strict", va.options.strict, "sampled/noisy/delayed runs: the identity and V's rise are checks");
   verify->add_option("--margin", va.options.margin_px, "certificate: image border margin (px)");
   verify->add_option("--min-depth", va.options.min_depth, "certificate: minimum depth (m)");
-  verify->add_option("--starts", va.options.starts, "certificate: Ipopt starts per constraint surface (1-4)");
+  verify->add_option("--starts", va.options.starts, "certificate: Ipopt starts per constraint surface (scales 0.03 .. 1 rad)");
   verify->add_option("--certificate-budget", va.options.certificate_budget_s,
                      "certificate: wall time in seconds (the proven bound holds whenever it stops)");
   verify->add_option("--certificate-gap", va.options.certificate_gap,

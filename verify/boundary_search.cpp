@@ -206,7 +206,9 @@ void SearchBoundary(const BoundarySearchOptions& o, const BoundaryProblem& bp, c
       if (p.constraint >= 0) starts.push_back(p);
     // Scales per surface, towards it: every surface at the smallest scale first (near q0 first,
     // and a time budget cut leaves the far starts out, not whole surfaces).
-    const double scales[] = {0.03, 0.1, 0.3, 1.0};
+    // Geometric from 0.03 to 1 rad (4 starts: 0.03, 0.096, 0.31, 1).
+    const int S = std::max(o.starts_per_surface, 1);
+    auto scale = [S](int c) { return S == 1 ? 0.1 : 0.03 * std::pow(1.0 / 0.03, double(c) / (S - 1)); };
     VecN<Jet> qj(n);
     for (int k = 0; k < n; ++k) qj(k) = Jet(q0(k), k);
     RobotData<Jet> ws;
@@ -219,12 +221,12 @@ void SearchBoundary(const BoundarySearchOptions& o, const BoundaryProblem& bp, c
       if (!(toward[j].norm() > 0)) toward[j].setOnes();
       toward[j] /= toward[j].norm();
     }
-    for (int c = 0; c < std::min(o.starts_per_surface, 4); ++c)
+    for (int c = 0; c < S; ++c)
       for (int j = 0; j < m; ++j) {
         VectorNd d(n);
         for (int k = 0; k < n; ++k) d(k) = toward[j](k) + 0.5 * normal(rng) / std::sqrt(double(n));
         d /= d.norm();
-        starts.push_back(BoundaryPoint{q0 + scales[c] * d, j, 0.0});
+        starts.push_back(BoundaryPoint{q0 + scale(c) * d, j, 0.0});
       }
   }
 

@@ -5,8 +5,8 @@
 //   1. the given seeds (e.g. the branch and bound's lowest boxes), each on its surface;
 //   2. first crossings of the boundary along seeded rays from q0 (bisection), the lowest per
 //      surface, on the surface crossed;
-//   3. per surface, q0 + r d at the scales r = 0.03, 0.1, 0.3, 1 rad (`starts_per_surface`
-//      of them, every surface at one scale before the next), d towards the surface (-grad g_a
+//   3. per surface, q0 + r d at `starts_per_surface` scales r geometric from 0.03 to 1 rad (one:
+//      0.1 rad; every surface at one scale before the next), d towards the surface (-grad g_a
 //      at q0) turned by a seeded random amount.
 // Numerical: a local search; only the branch and bound's bound is proven.
 #pragma once
@@ -19,7 +19,7 @@
 namespace uvs {
 
 struct BoundarySearchOptions {
-  int starts_per_surface = 4;  ///< scales per surface (at most 4)
+  int starts_per_surface = 4;  ///< scales per surface
   int rays = 64;               ///< rays from q0 for the crossing starts
   unsigned seed = 1;
   double time_budget_s = 2.0;  ///< no new start after this

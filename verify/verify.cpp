@@ -183,7 +183,7 @@ bool VerifyOptions::IsValid(std::string* why) const {
   if (!(identity_factor > 0 && rise_factor > 0)) return fail("identity_factor and rise_factor must be > 0");
   if (!(tail_fraction > 0 && tail_fraction <= 1)) return fail("tail_fraction must be in (0, 1]");
   if (!(min_depth > 0)) return fail("min_depth must be > 0");
-  if (starts < 1 || starts > 4) return fail("starts must be in 1 .. 4 (per constraint surface)");
+  if (starts < 1) return fail("starts must be >= 1 (per constraint surface)");
   if (!(certificate_budget_s > 0)) return fail("certificate_budget_s must be > 0");
   if (!(certificate_gap >= 0 && certificate_gap < 1)) return fail("certificate_gap must be in [0, 1)");
   if (!(margin_px >= 0)) return fail("margin_px must be >= 0");

@@ -35,7 +35,7 @@ struct VerifyOptions {
   bool certificate = true;
   double margin_px = 0.0;          ///< image border margin
   double min_depth = 0.05;         ///< m
-  int starts = 4;                  ///< Ipopt starts per constraint surface, at scales 0.03 .. 1 rad from q0
+  int starts = 4;                  ///< Ipopt starts per constraint surface, at scales 0.03 .. 1 rad from q0 (was: in all)
   unsigned seed = 1;
   double certificate_budget_s = 10.0;  ///< wall time of the whole certificate (Ipopt + branch and bound)
   double certificate_gap = 1e-3;       ///< the branch and bound stops at this relative gap
