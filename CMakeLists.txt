@@ -8,6 +8,9 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# The libraries are static by default and position independent: the Python module and a
+# user's shared library can link them.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(UVS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(UVS_BUILD_BENCH "Build the Google Benchmark programs" ON)
@@ -24,7 +27,9 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 add_library(uvs_core
   core/robot.cpp core/camera.cpp core/features.cpp core/law.cpp core/inspect.cpp core/rank.cpp
   core/history.cpp)
-target_include_directories(uvs_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(uvs_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:include> $<INSTALL_INTERFACE:include/uvs>)
 target_link_libraries(uvs_core PUBLIC Eigen3::Eigen)
 
 # ---- sim: the closed loop under CVODES
@@ -72,6 +77,8 @@ target_link_libraries(uvs_reports PUBLIC uvs_io PRIVATE nlohmann_json::nlohmann_
 # ---- cli: the uvs executable
 add_executable(uvs cli/main.cpp)
 target_link_libraries(uvs PRIVATE uvs_reports uvs_io uvs_sim uvs_identify uvs_verify uvs_tune uvs_core CLI11::CLI11 Ceres::ceres)
+
+include(cmake/Install.cmake)
 
 if(UVS_BUILD_TESTS)
   enable_testing()

@@ -42,3 +42,10 @@ target_link_libraries(test_cli PRIVATE uvs_io GTest::gtest_main)
 target_include_directories(test_cli PRIVATE ${CMAKE_SOURCE_DIR})
 add_dependencies(test_cli uvs)
 gtest_discover_tests(test_cli DISCOVERY_TIMEOUT 60)
+
+# The install tree: a consumer project builds and runs against `cmake --install`'s prefix.
+add_test(NAME install_consumer
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+          -DWORK_DIR=${CMAKE_BINARY_DIR}/install-test -DLAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER}
+          -P ${CMAKE_SOURCE_DIR}/cmake/RunConsumer.cmake)
+set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
