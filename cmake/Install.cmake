@@ -24,7 +24,7 @@ set(UVS_PUBLIC_HEADERS
   core/types.hpp core/robot.hpp core/camera.hpp core/features.hpp core/law.hpp
   core/history.hpp core/rank.hpp core/scenario.hpp core/inspect.hpp core/format.hpp
   ${UVS_EXTRA_PUBLIC_HEADERS}
-  sim/simulate.hpp sim/closed_loop.hpp sim/noise.hpp
+  sim/simulate.hpp sim/budget.hpp sim/closed_loop.hpp sim/noise.hpp
   identify/identify.hpp
   verify/verify.hpp verify/lyapunov.hpp
   tune/tune.hpp
