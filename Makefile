@@ -16,11 +16,16 @@ FUZZ_TIMEOUT ?= 10
 FUZZ_RSS_MB  ?= 2048
 FUZZ_TARGETS ?= scenario log trajectory evaluations report_json
 # ASan+UBSan test runs: the sanitizer tests skip what is too slow under ASan (README).
-ASAN_CTEST_EXCLUDE ?=
+# Within CI's budget the sanitizer tree builds the libraries, the uvs executable, the fuzz and
+# replay targets and the light unit tests; the integrator-heavy suites (sim, verify, tune,
+# reports, the CLI suite) run in the release tree only (make asan-all builds everything).
+ASAN_TARGETS ?= uvs test_core test_io test_identify \
+                $(foreach t,$(FUZZ_TARGETS),fuzz_$(t) replay_$(t))
+ASAN_CTEST_EXCLUDE ?= _NOT_BUILT|install_consumer|example_
 export ASAN_OPTIONS  ?= detect_leaks=1:abort_on_error=1:strict_string_checks=1
 export UBSAN_OPTIONS ?= print_stacktrace=1:halt_on_error=1
 
-.PHONY: all deps build test demo bench clean asan-build asan fuzz
+.PHONY: all deps build test demo bench clean asan-build asan asan-all fuzz
 
 all: build
 
@@ -52,12 +57,16 @@ asan-build: deps
 	  -DCMAKE_CXX_FLAGS="$(SAN_FLAGS) -D_GLIBCXX_ASSERTIONS" -DCMAKE_EXE_LINKER_FLAGS="$(SAN_FLAGS)" \
 	  -DCMAKE_SHARED_LINKER_FLAGS="$(SAN_FLAGS)" \
 	  -DUVS_BUILD_TESTS=ON -DUVS_BUILD_BENCH=OFF -DUVS_BUILD_FUZZ=ON
-	cmake --build $(ASAN_BUILD) -j$(JOBS)
+	cmake --build $(ASAN_BUILD) -j$(JOBS) --target $(ASAN_TARGETS)
 
 # The unit tests and the replayed corpora under ASan+UBSan, then a few whole CLI runs.
 asan: asan-build
 	cd $(ASAN_BUILD) && ctest --output-on-failure -j$(JOBS) $(if $(ASAN_CTEST_EXCLUDE),-E '$(ASAN_CTEST_EXCLUDE)')
 	@bash scripts/asan-cli-runs $(ASAN_BUILD)
+
+# Every test under the sanitizers (long: the integrator suites are slow under ASan).
+asan-all:
+	$(MAKE) asan ASAN_TARGETS=all ASAN_CTEST_EXCLUDE='_NOT_BUILT|install_consumer'
 
 # Each target for FUZZ_SECONDS from its seed corpus (copied: the committed corpus stays as it
 # is); new crashes land in $(ASAN_BUILD)/fuzz-out/NAME/ and fail the run.

@@ -4,6 +4,7 @@
 
 #include <uvs/io/scenario_io.hpp>
 #include <uvs/sim/simulate.hpp>
+#include <uvs/uvs.hpp>  // every public header: each must compile from the installed tree
 
 int main() {
   uvs::Scenario scenario = uvs::LoadScenarioPreset("thesis-sim2", {"sim.duration=5"});
