@@ -40,12 +40,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     } catch (const uvs::InputError&) {
     }
   }
-  try {
-    uvs::ReportOptions ro;
-    ro.render = false;
-    uvs::ReportSummary summary;
-    uvs::MakeReport(ro, {dir}, uvs::fuzz::TempDir() + "/report", &summary);
-  } catch (const uvs::InputError&) {
-  }
+  uvs::fuzz::ReportOf(dir);
   return 0;
 }

@@ -18,12 +18,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }();
   for (const char* name : {"summary.json", "verify.json", "identification.json", "tune.json"})
     uvs::fuzz::WriteInput(std::string("run/") + name, data, size);
-  try {
-    uvs::ReportOptions ro;
-    ro.render = false;
-    uvs::ReportSummary summary;
-    uvs::MakeReport(ro, {dir}, uvs::fuzz::TempDir() + "/report", &summary);
-  } catch (const uvs::InputError&) {
-  }
+  uvs::fuzz::ReportOf(dir);
   return 0;
 }

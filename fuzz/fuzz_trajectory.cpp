@@ -46,17 +46,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     vo.certificate = false;
     uvs::VerifyReport report;
     uvs::Verify(vo, st.scenario, st.result, &report);
-  } catch (const uvs::InputError&) {
-  } catch (const std::invalid_argument&) {
-    // Verify's answer to a trajectory without its columns (the CLI: exit 3 and the message;
-    // reported, it should be an InputError naming the file).
+  } catch (const uvs::InputError&) {  // a trajectory without its state columns included
   }
-  try {
-    uvs::ReportOptions ro;
-    ro.render = false;
-    uvs::ReportSummary summary;
-    uvs::MakeReport(ro, {dir}, uvs::fuzz::TempDir() + "/report", &summary);
-  } catch (const uvs::InputError&) {
-  }
+  uvs::fuzz::ReportOf(dir);
   return 0;
 }

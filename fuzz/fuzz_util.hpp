@@ -12,6 +12,9 @@
 
 #include <unistd.h>
 
+#include "io/errors.hpp"
+#include "reports/report.hpp"
+
 namespace uvs::fuzz {
 
 /// $TMPDIR/uvs-fuzz-PID-XXXXXX, made on first use and removed when the process exits normally
@@ -42,5 +45,17 @@ inline std::string WriteInput(const std::string& name, const uint8_t* data, std:
 /// Inputs longer than this are skipped: the readers are linear in the size, and libFuzzer's
 /// -max_len already bounds what it makes; this only guards a replayed file.
 constexpr std::size_t kMaxInput = 1 << 20;
+
+/// The report of the folder `dir` as `uvs report` makes it, without gnuplot: every reader
+/// the report uses, on whatever the target wrote there.
+inline void ReportOf(const std::string& dir) {
+  try {
+    uvs::ReportOptions ro;
+    ro.render = false;
+    uvs::ReportSummary summary;
+    uvs::MakeReport(ro, {dir}, TempDir() + "/report", &summary);
+  } catch (const uvs::InputError&) {
+  }
+}
 
 }  // namespace uvs::fuzz

@@ -104,10 +104,38 @@ void WriteVerifyOutput(const std::string& dir, const Scenario& s, const Simulati
   out.Commit();
 }
 
+namespace {
+
+// verify reads the state of a row from these columns, each group contiguous (as simulate
+// writes them); anything else is bad input here rather than an out-of-range read there.
+void CheckStateColumns(const std::string& file, const CsvTable& t, int n) {
+  const std::string expected = "columns t, q1..q" + std::to_string(n) + ", dq1..dq" + std::to_string(n) +
+                               ", theta1..theta12 (each group in order) and V, and at least one row";
+  const auto group = [&](const std::string& prefix, int count) {
+    const int first = t.Column(prefix + "1");
+    for (int j = 1; j <= count; ++j) {
+      const std::string name = prefix + std::to_string(j);
+      if (t.Column(name) < 0) throw InputError(file, 1, name, expected, "no column '" + name + "'");
+      if (t.Column(name) != first + j - 1)
+        throw InputError(file, 1, name, expected, "'" + name + "' out of order");
+    }
+  };
+  if (t.Column("t") < 0) throw InputError(file, 1, "t", expected, "no column 't'");
+  if (t.Column("V") < 0) throw InputError(file, 1, "V", expected, "no column 'V'");
+  group("q", n);
+  group("dq", n);
+  group("theta", kThetaSize);
+  if (t.rows.empty()) throw InputError(file, 1, "", expected, "no rows");
+}
+
+}  // namespace
+
 StoredSimulation ReadSimulationOutput(const std::string& dir) {
   StoredSimulation st;
   st.scenario = LoadScenarioFile(dir + "/scenario.toml");
-  const CsvTable t = ReadCsvFile(dir + "/trajectory.csv");
+  const std::string traj = dir + "/trajectory.csv";
+  const CsvTable t = ReadCsvFile(traj);
+  CheckStateColumns(traj, t, st.scenario.robot.n());
   st.result.trajectory.columns = t.columns;
   st.result.trajectory.rows = t.rows;
   st.result.theta_true = st.scenario.camera.Theta();

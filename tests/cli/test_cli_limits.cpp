@@ -74,7 +74,7 @@ TEST(CliLimits, RecordMaxIsBounded) {
                                   "--set adaptation.record_max=") + v + " -o " + dir);
     EXPECT_EQ(r.code, 2) << v << ": " << r.err;
     EXPECT_TRUE(Has(r.err, "adaptation.record_max")) << r.err;
-    EXPECT_TRUE(Has(r.err, "from 1 to 1000")) << r.err;
+    EXPECT_TRUE(Has(r.err, "an integer in [1, 1000]")) << r.err;
   }
   EXPECT_FALSE(Exists(dir + "/summary.json"));
 }

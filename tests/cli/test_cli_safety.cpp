@@ -178,6 +178,23 @@ TEST(CliCsv, ACutLastRowOfTrajectoryIsBadInputEverywhere) {
   fs::remove_all(base);
 }
 
+TEST(CliCsv, ATrajectoryWithoutAStateColumnIsBadInputForVerify) {
+  // verify read the state from q1.., dq1.., theta1.. by position: a missing column was an
+  // invalid_argument (exit 3, no file named) or, with a column moved, a read past the row.
+  const std::string base = TempDir();
+  ASSERT_EQ(Uvs("simulate --preset thesis-sim2 --set sim.duration=1 -o " + base + "/sim").code, 0);
+  std::string traj = Slurp(base + "/sim/trajectory.csv");
+  const std::size_t at = traj.find(",q2,");
+  ASSERT_NE(at, std::string::npos);
+  traj.replace(at, 4, ",qq,");
+  std::ofstream(base + "/sim/trajectory.csv", std::ios::trunc) << traj;
+  const CommandResult ver = Uvs("verify --trajectory " + base + "/sim --no-certificate");
+  EXPECT_EQ(ver.code, 2) << ver.err;
+  EXPECT_NE(ver.err.find("trajectory.csv:1"), std::string::npos) << ver.err;
+  EXPECT_NE(ver.err.find("q2"), std::string::npos) << ver.err;
+  fs::remove_all(base);
+}
+
 TEST(CliFlags, NonFiniteAndOutOfRangeFlagsAreRefused) {
   const std::string base = TempDir();
   ASSERT_EQ(Uvs(std::string(kQuickSim) + " -o " + base + "/sim").code, 0);

@@ -37,7 +37,7 @@ TEST(InputLimits, IntegerKeysAreRangeCheckedBeforeConversion) {
     EXPECT_NE(err.find("key '" + key + "'"), std::string::npos) << set << ": " << err;
     EXPECT_NE(err.find("an integer in ["), std::string::npos) << set << ": " << err;
   }
-  EXPECT_EQ(ErrorOf("adaptation.record_max=2147483647"), "");
+  EXPECT_EQ(ErrorOf("adaptation.record_max=1000"), "");  // the documented maximum (README "Resource limits")
   EXPECT_EQ(ErrorOf("sim.delay_samples=3"), "");
   EXPECT_EQ(LoadScenarioPreset("thesis-sim2", {"sim.delay_samples=3"}).sim.delay_samples, 3);
 }
