@@ -1,0 +1,130 @@
+// The resolved scenario written back as TOML (scenario.toml of every output folder): presets
+// expanded, defaults filled in, every number with 17 significant digits so that parsing the
+// text gives back the same scenario (ParseScenario, scenario_io.cpp).
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "core/format.hpp"
+#include "io/scenario_io.hpp"
+
+namespace uvs {
+namespace {
+
+std::string FormatNumber(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  std::string s = buf;
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+}  // namespace
+
+std::string ScenarioToToml(const Scenario& s) {
+  std::ostringstream os;
+  auto str = [](const std::string& v) {
+    std::string out = "\"";
+    for (char c : v) {
+      if (c == '"' || c == '\\') out += '\\';
+      if (c == '\n') { out += "\\n"; continue; }
+      out += c;
+    }
+    return out + "\"";
+  };
+  auto vec = [](const auto& v) {
+    std::string out = "[";
+    for (int i = 0; i < v.size(); ++i) out += (i ? ", " : "") + FormatNumber(v(i));
+    return out + "]";
+  };
+  auto mat = [&vec](const auto& M) {
+    std::string out = "[";
+    for (int r = 0; r < M.rows(); ++r) out += (r ? ", " : "") + vec(Eigen::VectorXd(M.row(r).transpose()));
+    return out + "]";
+  };
+  os << "# Resolved by uvs: presets expanded, defaults filled in.\n";
+  os << "name = " << str(s.name) << "\n";
+  os << "description = " << str(s.description) << "\n\n";
+  const RobotModel& m = s.robot;
+  os << "[robot]\n";
+  if (!s.robot_preset.empty()) os << "# expanded from preset " << str(s.robot_preset) << "\n";
+  os << "name = " << str(m.name) << "\n";
+  os << "convention = " << (m.convention == DhConvention::kModified ? "\"modified\"" : "\"standard\"") << "\n";
+  os << "armature = " << (m.armature ? "true" : "false") << "\n";
+  os << "gravity = " << vec(m.gravity) << "\n";
+  os << "tool = { R = " << mat(m.tool_R) << ", t = " << vec(m.tool_t) << " }\n";
+  for (const Link& L : m.links) {
+    os << "\n[[robot.links]]\n";
+    os << "alpha = " << FormatNumber(L.alpha) << "\na = " << FormatNumber(L.a)
+       << "\nd = " << FormatNumber(L.d) << "\noffset = " << FormatNumber(L.offset)
+       << "\nm = " << FormatNumber(L.mass) << "\ncom = " << vec(L.com)
+       << "\ninertia = " << mat(L.inertia) << "\nJm = " << FormatNumber(L.Jm)
+       << "\ngear = " << FormatNumber(L.gear) << "\n";
+  }
+  auto intrinsics = [&](const Intrinsics& k) {
+    os << "au = " << FormatNumber(k.au) << "\nav = " << FormatNumber(k.av)
+       << "\nu0 = " << FormatNumber(k.u0) << "\nv0 = " << FormatNumber(k.v0)
+       << "\nskew = " << FormatNumber(k.skew) << "\n";
+  };
+  if (s.has_camera) {
+    const CameraSpec& c = s.camera;
+    os << "\n[camera]\n";
+    intrinsics(c.K);
+    os << "R = " << mat(c.R) << "\nt = " << vec(c.t) << "\n";
+    if (c.has_image_size) os << "image_size = [" << c.width << ", " << c.height << "]\n";
+  }
+  if (s.has_estimate) {
+    const EstimateSpec& e = s.estimate;
+    os << "\n[estimate]\n";
+    if (e.from_theta) {
+      os << "theta = " << vec(e.theta) << "\n";
+    } else {
+      intrinsics(e.K);
+      os << "R = " << mat(e.R) << "\nt = " << vec(e.t) << "\n";
+    }
+  }
+  os << "\n[features]\npoints = [";
+  for (int i = 0; i < s.features.p(); ++i) os << (i ? ", " : "") << vec(s.features.points[i]);
+  os << "]\n";
+  if (s.has_task) {
+    os << "\n[task]\nq0 = " << vec(s.task.q0) << "\ndq0 = " << vec(s.task.dq0)
+       << "\ndesired_q = " << vec(s.task.desired_q) << "\n";
+    if (s.task.desired_pixels)
+      os << "# desired_pixels were given; fit residual " << FormatNumber(s.task.desired_residual_px) << " px\n";
+  }
+  if (s.has_gains) {
+    os << "\n[gains]\nKp = " << mat(s.gains.Kp) << "\nKv = " << mat(s.gains.Kv)
+       << "\nK1 = " << FormatNumber(s.gains.K1) << "\nK2 = " << FormatNumber(s.gains.K2) << "\n";
+  }
+  const AdaptationSpec& a = s.adaptation;
+  os << "\n[adaptation]\nhistory = "
+     << (a.history == HistoryMode::kCurrent ? "\"current\"" : a.history == HistoryMode::kRecorded ? "\"recorded\"" : "\"offline\"")
+     << "\nrecord_period = " << FormatNumber(a.record_period) << "\nrecord_max = " << a.record_max << "\n";
+  for (const ImageSample& smp : a.samples) {
+    os << "\n[[adaptation.samples]]\nq = " << vec(smp.q) << "\npixels = [";
+    for (int j = 0; j < smp.pixels.size() / 2; ++j)
+      os << (j ? ", " : "") << vec(Eigen::Vector2d(smp.pixels.segment<2>(2 * j)));
+    os << "]\n";
+  }
+  const SimSpec& m2 = s.sim;
+  os << "\n[sim]\nduration = " << FormatNumber(m2.duration)
+     << "\noutput_period = " << FormatNumber(m2.output_period)
+     << "\nmode = " << (m2.mode == SimMode::kContinuous ? "\"continuous\"" : "\"sampled\"")
+     << "\nsample_period = " << FormatNumber(m2.sample_period)
+     << "\njoint_period = " << FormatNumber(m2.joint_period)
+     << "\nvelocity = " << (m2.velocity == VelocitySource::kExact ? "\"exact\"" : "\"difference\"")
+     << "\ndelay_samples = " << m2.delay_samples << "\nrtol = " << FormatNumber(m2.rtol)
+     << "\natol = " << FormatNumber(m2.atol) << "\nconverged_px = " << FormatNumber(m2.converged_px)
+     << "\nstop_on_convergence = " << (m2.stop_on_convergence ? "true" : "false") << "\n";
+  os << "\n[noise]\npixel_sigma = " << FormatNumber(s.noise.pixel_sigma)
+     << "\nquantize = " << (s.noise.quantize ? "true" : "false") << "\nseed = " << s.noise.seed << "\n";
+  if (!s.tune.empty()) {
+    os << "\n[tune]\n";
+    for (const auto& [k, v] : s.tune) os << k << " = " << v << "\n";
+  }
+  return os.str();
+}
+
+}  // namespace uvs
