@@ -19,8 +19,7 @@ FUZZ_TARGETS ?= scenario log trajectory evaluations report_json
 # Within CI's budget the sanitizer tree builds the libraries, the uvs executable, the fuzz and
 # replay targets and the light unit tests; the integrator-heavy suites (sim, verify, tune,
 # reports, the CLI suite) run in the release tree only (make asan-all builds everything).
-ASAN_TARGETS ?= uvs test_core test_io test_identify \
-                $(foreach t,$(FUZZ_TARGETS),fuzz_$(t) replay_$(t))
+ASAN_TARGETS ?= uvs test_core test_io test_identify $(foreach t,$(FUZZ_TARGETS),fuzz_$(t))
 ASAN_CTEST_EXCLUDE ?= _NOT_BUILT|install_consumer|example_
 export ASAN_OPTIONS  ?= detect_leaks=1:abort_on_error=1:strict_string_checks=1
 export UBSAN_OPTIONS ?= print_stacktrace=1:halt_on_error=1
@@ -53,7 +52,7 @@ bench: build
 
 asan-build: deps
 	cmake -S . -B $(ASAN_BUILD) -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
-	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
+	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" \
 	  -DCMAKE_CXX_FLAGS="$(SAN_FLAGS) -D_GLIBCXX_ASSERTIONS" -DCMAKE_EXE_LINKER_FLAGS="$(SAN_FLAGS)" \
 	  -DCMAKE_SHARED_LINKER_FLAGS="$(SAN_FLAGS)" \
 	  -DUVS_BUILD_TESTS=ON -DUVS_BUILD_BENCH=OFF -DUVS_BUILD_FUZZ=ON

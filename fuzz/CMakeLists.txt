@@ -1,7 +1,7 @@
 # Fuzz targets (README "Fuzzing and sanitizers"). Each source defines LLVMFuzzerTestOneInput
 # and is built twice:
 #   fuzz_NAME    with libFuzzer (clang, -DUVS_BUILD_FUZZ=ON; make fuzz runs them)
-#   replay_NAME  with fuzz/replay_main.cpp (any compiler, with the tests): ctest feeds it the
+#   replay_NAME  with fuzz/replay_main.cpp (any other build with the tests): ctest feeds it the
 #                seed corpus fuzz/corpus/NAME and the crash corpus fuzz/regressions/NAME
 #                (not their known/ subfolders: inputs of bugs fixed on other branches).
 set(UVS_FUZZ_TARGETS scenario log trajectory evaluations report_json)
@@ -19,13 +19,18 @@ foreach(name IN LISTS UVS_FUZZ_TARGETS)
     target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
     target_link_libraries(fuzz_${name} PRIVATE ${UVS_FUZZ_LIBS_${name}})
   endif()
-  if(UVS_BUILD_TESTS)
+  # The replay tests: in the fuzz tree the libFuzzer binary itself runs each input once
+  # (-runs=0), so the sanitizer build compiles every target once; elsewhere replay_NAME.
+  if(UVS_BUILD_FUZZ)
+    set(replay fuzz_${name} -runs=0)
+  elseif(UVS_BUILD_TESTS)
     add_executable(replay_${name} fuzz_${name}.cpp replay_main.cpp)
     target_include_directories(replay_${name} PRIVATE ${CMAKE_SOURCE_DIR})
     target_link_libraries(replay_${name} PRIVATE ${UVS_FUZZ_LIBS_${name}})
-    add_test(NAME Fuzz.${name}.regressions
-             COMMAND replay_${name} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
-    add_test(NAME Fuzz.${name}.corpus
-             COMMAND replay_${name} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+    set(replay replay_${name})
+  endif()
+  if(UVS_BUILD_TESTS)
+    add_test(NAME Fuzz.${name}.regressions COMMAND ${replay} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
+    add_test(NAME Fuzz.${name}.corpus COMMAND ${replay} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
   endif()
 endforeach()
