@@ -22,6 +22,57 @@ namespace {
 
 using namespace scenario_reading;
 
+// TOML allows non-ASCII text only in strings and comments. toml++ 3.3.0 (Debian 12) reaches
+// __builtin_unreachable (undefined behaviour, found by the scenario fuzzer) when it weighs
+// some non-ASCII code points as whitespace: outside strings, and in multi-line basic strings
+// ("""...""") after a backslash. So such text is refused before the parser sees it: every byte
+// >= 0x80 must stand in a comment, a "..." string or a '...' / '''...''' literal string.
+void CheckNonAsciiPlacement(const std::string& text, const std::string& file) {
+  enum class In { kNothing, kComment, kBasic, kLiteral, kMultiBasic, kMultiLiteral } in = In::kNothing;
+  int line = 1;
+  const std::size_t bom = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a UTF-8 BOM is allowed
+  for (std::size_t i = bom; i < text.size(); ++i) {
+    const char c = text[i];
+    const bool three = i + 2 < text.size() && text[i + 1] == c && text[i + 2] == c;
+    if (c == '\n') {
+      ++line;
+      if (in == In::kComment || in == In::kBasic || in == In::kLiteral) in = In::kNothing;
+      continue;
+    }
+    if (static_cast<unsigned char>(c) >= 0x80) {
+      if (in == In::kNothing || in == In::kMultiBasic)
+        throw InputError(file, line, "",
+                         in == In::kNothing ? "non-ASCII text only in strings and comments (TOML)"
+                                            : "ASCII text in a multi-line \"\"\" string (use \"...\" or \'\'\'...\'\'\')",
+                         "a non-ASCII character");
+      continue;
+    }
+    switch (in) {
+      case In::kNothing:
+        if (c == '#') in = In::kComment;
+        else if (c == '"') in = three ? (i += 2, In::kMultiBasic) : In::kBasic;
+        else if (c == '\'') in = three ? (i += 2, In::kMultiLiteral) : In::kLiteral;
+        break;
+      case In::kBasic:
+        if (c == '\\') ++i;  // an escape: the next character is not the closing quote
+        else if (c == '"') in = In::kNothing;
+        break;
+      case In::kMultiBasic:
+        if (c == '\\' && i + 1 < text.size() && text[i + 1] != '\n') ++i;
+        else if (c == '"' && three) in = (i += 2, In::kNothing);
+        break;
+      case In::kLiteral:
+        if (c == '\'') in = In::kNothing;
+        break;
+      case In::kMultiLiteral:
+        if (c == '\'' && three) in = (i += 2, In::kNothing);
+        break;
+      case In::kComment:
+        break;
+    }
+  }
+}
+
 constexpr int kMaxImageSide = 1000000;                    // px, camera.image_size
 constexpr double kMinRtol = 1e-14, kMaxRtol = 1e-2;       // sim.rtol
 constexpr double kMaxAtol = 1e-2;                         // sim.atol, in (0, this]
@@ -405,8 +456,9 @@ void ApplyOverride(toml::table* root, const std::string& spec, std::set<std::str
   // The value in TOML syntax; a bare word (sim.mode=sampled) is taken as a string.
   toml::table parsed;
   try {
+    CheckNonAsciiPlacement("v = " + value, "--set " + spec);  // toml++'s undefined behaviour, above
     parsed = toml::parse("v = " + value);
-  } catch (const toml::parse_error&) {
+  } catch (const std::exception&) {  // InputError or toml::parse_error: not a TOML value
     parsed = toml::table{};
     parsed.insert("v", value);
   }
@@ -418,6 +470,7 @@ void ApplyOverride(toml::table* root, const std::string& spec, std::set<std::str
 
 Scenario ParseScenario(const std::string& text, const std::string& source_name,
                        const std::vector<std::string>& overrides, ScenarioNeeds needs) {
+  CheckNonAsciiPlacement(text, source_name);
   toml::table root;
   try {
     root = toml::parse(text, source_name);

@@ -1,6 +1,7 @@
 // Hostile but ordinary input (issue 11): every integer key range-checked before its conversion,
 // a float key given a huge integer, tolerances that still mean an integration, [tune] values
 // checked where their line is known, CSV rows of the wrong length or with NUL bytes.
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -25,6 +26,35 @@ std::string ErrorOf(const std::string& set) {
     return e.what();
   }
   return "";
+}
+
+// toml++ 3.3.0 reaches __builtin_unreachable on some non-ASCII code points where it weighs
+// whitespace (fuzz/regressions/scenario/toml-unreachable-*): such text is refused before the
+// parser; non-ASCII text in comments and strings stays fine.
+TEST(InputLimits, NonAsciiTextOutsideStringsIsRefusedBeforeTheParser) {
+  const std::string preset = ScenarioPresets().front().text;
+  const auto parse_error = [&](const std::string& extra) -> std::string {
+    try {
+      ParseScenario(preset + extra, "s.toml");
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  // The fuzzer's input: a bare key followed by U+FEDF.
+  const std::string crash = std::string("name1amen\xEF\xBB\x9F", 12) + std::string("\0e", 2);
+  EXPECT_NE(parse_error(std::string("\n") + crash).find("non-ASCII"), std::string::npos);
+  const int last = 2 + static_cast<int>(std::count(preset.begin(), preset.end(), '\n'));  // the line after the preset's
+  const std::string bare = parse_error("\nx\xC2\xA1 = 1\n");  // U+00A1 after a bare key
+  EXPECT_NE(bare.find("s.toml:" + std::to_string(last)), std::string::npos) << bare;
+  EXPECT_NE(parse_error("\nd = \"\"\"a\\\xC3\xA9\"\"\"\n").find("multi-line"), std::string::npos);
+  // Allowed: comments, strings, literal strings, a leading BOM.
+  EXPECT_EQ(parse_error("\n# Th\xC3\xA8se, \xC2\xA1\n"), "");
+  const std::string named = std::string("name = \"Th\xC3\xA8se\" # \xEF\xBB\x9F\n") +
+                            preset.substr(preset.find('\n', preset.find("name =")) + 1);
+  ASSERT_NE(preset.find("name ="), std::string::npos);
+  EXPECT_EQ(ParseScenario(named, "s.toml").name, "Th\xC3\xA8se");
+  EXPECT_EQ(ParseScenario("\xEF\xBB\xBF" + preset, "s.toml").name, ParseScenario(preset, "s.toml").name);
 }
 
 TEST(InputLimits, IntegerKeysAreRangeCheckedBeforeConversion) {
