@@ -11,30 +11,18 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/common/files.hpp"
+#include "tests/common/uvs_command.hpp"
 #include "tests/common/random_scenarios.hpp"
 
 namespace {
 
 using uvs::Slurp;
 
-struct CommandResult {
-  int code = -1;
-  std::string out, err;
-};
+using uvs::CommandResult;
 
 std::string TempDir() { return uvs::TempDir("uvs_cli_"); }
 
-CommandResult Uvs(const std::string& args) {
-  static const std::string dir = TempDir();
-  const std::string out = dir + "/stdout", err = dir + "/stderr";
-  const std::string cmd = std::string(UVS_EXE) + " " + args + " >" + out + " 2>" + err;
-  const int status = std::system(cmd.c_str());
-  CommandResult r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = Slurp(out);
-  r.err = Slurp(err);
-  return r;
-}
+CommandResult Uvs(const std::string& args) { return uvs::RunUvs(args); }
 
 void WriteFile(const std::string& path, const std::string& text) {
   std::ofstream(path) << text;

@@ -9,24 +9,12 @@
 #include <gtest/gtest.h>
 
 #include "tests/common/files.hpp"
+#include "tests/common/uvs_command.hpp"
 
 namespace {
 
-struct UvsRun {
-  int code = -1;
-  std::string out, err;
-};
-
-UvsRun Uvs(const std::string& args) {
-  static const std::string dir = uvs::TempDir("uvs_limits_");
-  const std::string out = dir + "/stdout", err = dir + "/stderr";
-  const int status = std::system((std::string(UVS_EXE) + " " + args + " >" + out + " 2>" + err).c_str());
-  UvsRun r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = uvs::Slurp(out);
-  r.err = uvs::Slurp(err);
-  return r;
-}
+using UvsRun = uvs::CommandResult;
+UvsRun Uvs(const std::string& args) { return uvs::RunUvs(args); }
 
 bool Exists(const std::string& path) { return std::ifstream(path).good(); }
 

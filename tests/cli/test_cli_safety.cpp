@@ -15,37 +15,18 @@
 #include <gtest/gtest.h>
 
 #include "tests/common/files.hpp"
+#include "tests/common/uvs_command.hpp"
 
 namespace {
 namespace fs = std::filesystem;
 using uvs::Slurp;
 
-struct CommandResult {
-  int code = -1;
-  std::string out, err;
-};
+using uvs::CommandResult;
 
 std::string TempDir() { return uvs::TempDir("uvs_safety_"); }
 
-// The executable under test; UVS_TEST_EXE runs these tests against another build (e.g. the
-// one before a fix, to see them fail).
-std::string Exe() {
-  const char* e = std::getenv("UVS_TEST_EXE");
-  return e && *e ? e : UVS_EXE;
-}
-
-// Runs `uvs ARGS` through the shell, `prefix` first (e.g. a ulimit).
-CommandResult Uvs(const std::string& args, const std::string& prefix = "") {
-  static const std::string dir = TempDir();
-  const std::string out = dir + "/stdout", err = dir + "/stderr";
-  const std::string cmd = prefix + Exe() + " " + args + " >" + out + " 2>" + err;
-  const int status = std::system(cmd.c_str());  // /bin/sh -c
-  CommandResult r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = Slurp(out);
-  r.err = Slurp(err);
-  return r;
-}
+std::string Exe() { return uvs::UvsExe(); }
+CommandResult Uvs(const std::string& args, const std::string& prefix = "") { return uvs::RunUvs(args, prefix); }
 
 void Put(const std::string& path, const std::string& text) {
   fs::create_directories(fs::path(path).parent_path());
