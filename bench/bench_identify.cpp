@@ -28,6 +28,20 @@ uvs::IdentificationData MakeLog(const uvs::Scenario& s, int n, double outlier_fr
   return d;
 }
 
+// Identifies d every iteration; the counters are the linear stage's and the whole run's wall
+// time per iteration (ms), as IdentifySummary measures them.
+void TimeIdentify(benchmark::State& state, const uvs::Scenario& s, const uvs::IdentificationData& d,
+                  const uvs::IdentifyOptions& o, uvs::IdentifyResult* r) {
+  double lin = 0, all = 0;
+  for (auto _ : state) {
+    uvs::Identify(o, s.robot, s.features, d, s.camera.Theta(), r);
+    lin += r->summary.linear_wall_time_s;
+    all += r->summary.wall_time_s;
+  }
+  state.counters["linear_ms"] = 1e3 * lin / state.iterations();
+  state.counters["total_ms"] = 1e3 * all / state.iterations();
+}
+
 void BM_Identify100k(benchmark::State& state) {
   const uvs::Scenario s = uvs::LoadScenarioPreset("thesis-sim2");
   const uvs::IdentificationData d = MakeLog(s, 100000);
@@ -35,14 +49,7 @@ void BM_Identify100k(benchmark::State& state) {
   o.num_threads = static_cast<int>(state.range(0));
   o.compute_covariance = state.range(1) != 0;
   uvs::IdentifyResult r;
-  double lin = 0, all = 0;
-  for (auto _ : state) {
-    uvs::Identify(o, s.robot, s.features, d, s.camera.Theta(), &r);
-    lin += r.summary.linear_wall_time_s;
-    all += r.summary.wall_time_s;
-  }
-  state.counters["linear_ms"] = 1e3 * lin / state.iterations();
-  state.counters["total_ms"] = 1e3 * all / state.iterations();
+  TimeIdentify(state, s, d, o, &r);
   state.counters["iterations"] = r.summary.iterations;
 }
 BENCHMARK(BM_Identify100k)->Args({1, 1})->Args({2, 1})->Args({1, 0})->Unit(benchmark::kMillisecond)->Iterations(3);
@@ -54,14 +61,7 @@ void BM_Identify100kOutliers(benchmark::State& state) {
   uvs::IdentifyOptions o;
   o.num_threads = 2;
   uvs::IdentifyResult r;
-  double lin = 0, all = 0;
-  for (auto _ : state) {
-    uvs::Identify(o, s.robot, s.features, d, s.camera.Theta(), &r);
-    lin += r.summary.linear_wall_time_s;
-    all += r.summary.wall_time_s;
-  }
-  state.counters["linear_ms"] = 1e3 * lin / state.iterations();
-  state.counters["total_ms"] = 1e3 * all / state.iterations();
+  TimeIdentify(state, s, d, o, &r);
   state.counters["excluded"] = static_cast<double>(r.summary.excluded_samples.size());
   state.counters["hypotheses"] = r.summary.start_hypotheses;
 }
