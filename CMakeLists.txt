@@ -37,7 +37,7 @@ endif()
 # ---- core: the mathematics of shared/spec/adaptive-law.md, no files, no solvers
 add_library(uvs_core
   core/robot.cpp core/camera.cpp core/features.cpp core/law.cpp core/inspect.cpp core/rank.cpp
-  core/history.cpp)
+  core/history.cpp core/controller.cpp)
 target_include_directories(uvs_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:include> $<INSTALL_INTERFACE:include/uvs>)
@@ -47,7 +47,7 @@ target_link_libraries(uvs_core PUBLIC Eigen3::Eigen PRIVATE LAPACK::LAPACK)
 # ---- sim: the closed loop under CVODES
 find_package(SUNDIALS REQUIRED)
 find_package(Ceres REQUIRED)  # ceres::Jet for the exact Jacobian (header only use here)
-add_library(uvs_sim sim/simulate.cpp sim/budget.cpp)
+add_library(uvs_sim sim/simulate.cpp sim/integrate.cpp sim/outputs.cpp sim/jacobian.cpp sim/budget.cpp sim/plant.cpp)
 target_link_libraries(uvs_sim PUBLIC uvs_core
   PRIVATE SUNDIALS::cvodes_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixdense_shared
           SUNDIALS::sunlinsoldense_shared Ceres::ceres)
@@ -110,6 +110,13 @@ add_executable(uvs cli/main.cpp)
 target_link_libraries(uvs PRIVATE uvs_reports uvs_io uvs_sim uvs_identify uvs_verify uvs_tune uvs_core CLI11::CLI11 Ceres::ceres)
 
 include(cmake/Install.cmake)
+
+# ---- examples/: programs a user starts from; each checks its own result (ctest example_*)
+option(UVS_BUILD_EXAMPLES "Build the examples" ON)
+if(UVS_BUILD_EXAMPLES)
+  add_executable(robot_loop examples/robot_loop.cpp)
+  target_link_libraries(robot_loop PRIVATE uvs_sim uvs_io uvs_core)
+endif()
 
 if(UVS_BUILD_TESTS)
   enable_testing()

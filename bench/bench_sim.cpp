@@ -8,6 +8,8 @@
 #include <ceres/jet.h>
 
 #include "io/scenario_io.hpp"
+#include "core/controller.hpp"
+#include "sim/closed_loop.hpp"
 #include "sim/simulate.hpp"
 
 namespace {
@@ -15,17 +17,16 @@ namespace {
 struct Loop {
   uvs::Scenario s = uvs::LoadScenarioPreset("thesis-sim2", {"sim.duration=20"});
   uvs::Plant plant;
-  uvs::Controller ctrl;
-  uvs::HeldTerms held;
+  uvs::ControllerModel model = uvs::MakeControllerModel(s);
+  uvs::Matrix12d YtY_history = uvs::Matrix12d::Zero();
+  uvs::LoopController ctrl;
   Eigen::VectorXd x;
   Loop() {
     plant.robot = &s.robot;
     plant.features = &s.features;
     plant.theta = s.camera.Theta();
-    ctrl.robot = &s.robot;
-    ctrl.features = &s.features;
-    ctrl.xi_d = uvs::ProjectFeatures(s.robot, s.features, plant.theta, s.task.desired_q).xi;
-    ctrl.gains = s.gains;
+    ctrl.model = &model;
+    ctrl.YtY_history = &YtY_history;
     x.resize(2 * s.robot.n() + 12);
     x << s.task.q0, Eigen::Vector3d(0.1, -0.2, 0.3), s.estimate.Theta();
   }
@@ -36,7 +37,7 @@ void BM_RightHandSide(benchmark::State& state) {
   uvs::LoopWorkspace<double> ws;
   Eigen::VectorXd f(loop.x.size());
   for (auto _ : state) {
-    uvs::ClosedLoopRhs(loop.plant, loop.ctrl, loop.held, loop.x.data(), f.data(), &ws);
+    uvs::ClosedLoopRhs(loop.plant, loop.ctrl, loop.x.data(), f.data(), &ws);
     benchmark::DoNotOptimize(f.data());
   }
 }
@@ -49,11 +50,33 @@ void BM_JacobianAutoDiff(benchmark::State& state) {
   Jet xj[18], fj[18];
   for (auto _ : state) {
     for (int i = 0; i < 18; ++i) xj[i] = Jet(loop.x(i), i);
-    uvs::ClosedLoopRhs(loop.plant, loop.ctrl, loop.held, xj, fj, ws.get());
+    uvs::ClosedLoopRhs(loop.plant, loop.ctrl, xj, fj, ws.get());
     benchmark::DoNotOptimize(fj);
   }
 }
 BENCHMARK(BM_JacobianAutoDiff);
+
+// The law as a component (examples/robot_loop.cpp's loop, n = 3, p = 3): per joint tick one
+// Torque and one Advance; every 33rd tick (a 30 Hz camera at 1 kHz) an OnImage first, whose
+// cost (kinematics, W, Y^T Y, and the eigenbasis the next Advance needs) is thus amortized.
+void BM_ControllerStep(benchmark::State& state) {
+  const uvs::Scenario s = uvs::LoadScenarioPreset("thesis-sim2");
+  uvs::ControllerModel model = uvs::MakeControllerModel(s);
+  model.joint_period = 0.001;
+  uvs::AdaptiveController ctrl(model);
+  const Eigen::VectorXd xi = uvs::ProjectFeatures(s.robot, s.features, s.camera.Theta(), s.task.q0).xi;
+  uvs::VectorNd q = s.task.q0, tau(3);
+  long k = 0;
+  for (auto _ : state) {
+    if (k % 33 == 0) ctrl.OnImage(k * 1e-3, q, xi);
+    q(0) += 1e-6;  // a moving arm: the encoder difference is not zero
+    ctrl.TorqueFromEncoders(k * 1e-3, q, &tau);
+    ctrl.Advance(1e-3);
+    benchmark::DoNotOptimize(tau.data());
+    ++k;
+  }
+}
+BENCHMARK(BM_ControllerStep);
 
 void RunSim2(benchmark::State& state, bool record) {
   const uvs::Scenario s = uvs::LoadScenarioPreset("thesis-sim2", {"sim.duration=20"});

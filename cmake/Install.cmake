@@ -23,8 +23,9 @@ add_library(uvs::uvs ALIAS uvs_all)
 set(UVS_PUBLIC_HEADERS
   core/types.hpp core/robot.hpp core/camera.hpp core/features.hpp core/law.hpp
   core/history.hpp core/rank.hpp core/scenario.hpp core/inspect.hpp core/format.hpp
+  core/law_eval.hpp core/controller.hpp
   ${UVS_EXTRA_PUBLIC_HEADERS}
-  sim/simulate.hpp sim/budget.hpp sim/closed_loop.hpp sim/noise.hpp
+  sim/simulate.hpp sim/budget.hpp sim/noise.hpp sim/plant.hpp
   identify/identify.hpp
   verify/verify.hpp verify/lyapunov.hpp
   tune/tune.hpp

@@ -36,6 +36,14 @@ void ComputeFeatures(const Features& features, const RobotData<S>& robot, Featur
   }
 }
 
+/// "Kinematics, then features": frames of `model` at q, then every point's x_i and J_i.
+template <class S>
+void PositionFeatures(const RobotModel& model, const Features& features, const VecN<S>& q,
+                      RobotData<S>* robot, FeatureData<S>* out) {
+  ComputeKinematics(model, q, robot);
+  ComputeFeatures(features, *robot, out);
+}
+
 /// The image of every point under theta: depths z (p) and pixels xi (2p, u1 v1 u2 v2 ...).
 struct Image {
   Eigen::VectorXd z;

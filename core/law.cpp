@@ -15,13 +15,22 @@ double ImageEnergy(const Eigen::VectorXd& z, const Eigen::VectorXd& dxi,
 double LyapunovFunction(const MatrixNd& H, const VectorNd& dq, const Eigen::VectorXd& z,
                         const Eigen::VectorXd& dxi, const Eigen::Matrix2d& Kp, double K1,
                         const Vector12d& theta, const Vector12d& theta_hat, double lambda) {
-  return 0.5 * dq.dot(H * dq) + lambda * ImageEnergy(z, dxi, Kp) +
-         0.5 * K1 * (lambda * theta - theta_hat).squaredNorm();
+  return LyapunovFromParts(0.5 * dq.dot(H * dq), ImageEnergy(z, dxi, Kp), K1, theta, theta_hat, lambda);
+}
+
+double LyapunovFromParts(double kinetic, double image, double K1, const Vector12d& theta,
+                         const Vector12d& theta_hat, double lambda) {
+  return kinetic + lambda * image + 0.5 * K1 * (lambda * theta - theta_hat).squaredNorm();
 }
 
 double LyapunovRateExpected(const MatrixNd& Kv, const VectorNd& dq, double K1, double K2,
                             const Matrix12d& YtY, const Vector12d& theta_hat) {
-  return -dq.dot(Kv * dq) - K1 * K2 * theta_hat.dot(YtY * theta_hat);
+  return LyapunovRateExpected(Kv, dq, K1, K2, theta_hat.dot(YtY * theta_hat));
+}
+
+double LyapunovRateExpected(const MatrixNd& Kv, const VectorNd& dq, double K1, double K2,
+                            double Ytheta_sq) {
+  return -dq.dot(Kv * dq) - K1 * K2 * Ytheta_sq;
 }
 
 }  // namespace uvs

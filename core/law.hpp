@@ -126,6 +126,12 @@ double LyapunovFunction(const MatrixNd& H, const VectorNd& dq, const Eigen::Vect
                         const Eigen::VectorXd& dxi, const Eigen::Matrix2d& Kp, double K1,
                         const Vector12d& theta, const Vector12d& theta_hat, double lambda = 1.0);
 
+/// V_lambda from its parts: kinetic = 1/2 qd^T H qd, image = 1/2 sum_i z_i dxi_i^T Kp dxi_i
+/// (lambda = 1), plus 1/2 K1 |lambda theta - theta_hat|^2 (spec §7). The one place V_lambda is
+/// assembled: the simulator, verify's lambda scan and the certificate call it.
+double LyapunovFromParts(double kinetic, double image, double K1, const Vector12d& theta,
+                         const Vector12d& theta_hat, double lambda);
+
 /// The image term alone, 1/2 sum_i z_i dxi_i^T Kp dxi_i (lambda = 1).
 double ImageEnergy(const Eigen::VectorXd& z, const Eigen::VectorXd& dxi,
                    const Eigen::Matrix2d& Kp);
@@ -134,5 +140,8 @@ double ImageEnergy(const Eigen::VectorXd& z, const Eigen::VectorXd& dxi,
 /// |Y theta-hat|^2 = theta-hat^T (Y^T Y) theta-hat (spec §7).
 double LyapunovRateExpected(const MatrixNd& Kv, const VectorNd& dq, double K1, double K2,
                             const Matrix12d& YtY, const Vector12d& theta_hat);
+/// The same from |Y theta-hat|^2 (Ytheta_sq) already formed with the Y in force.
+double LyapunovRateExpected(const MatrixNd& Kv, const VectorNd& dq, double K1, double K2,
+                            double Ytheta_sq);
 
 }  // namespace uvs

@@ -2,6 +2,7 @@
 // and the modules above it only read it. Nothing here knows about files.
 #pragma once
 
+#include <array>
 #include <map>
 #include <optional>
 #include <string>
@@ -24,6 +25,12 @@ struct CameraSpec {
   int width = 0, height = 0;          ///< px
   Vector12d Theta() const { return ThetaFromMatrix(ProjectionMatrix(K, R, t)); }
 };
+
+/// Distances (px) of a pixel to the four image borders, u, width - u, v, height - v (the
+/// order the simulator's border roots and messages use); negative outside the image.
+inline std::array<double, 4> BorderMargins(const CameraSpec& c, double u, double v) {
+  return {u, c.width - u, v, c.height - v};
+}
 
 /// The initial estimate that gives theta-hat(0): either K, R, t or theta directly.
 struct EstimateSpec {
@@ -88,7 +95,10 @@ struct NoiseSpec {
 struct Scenario {
   std::string name, description;
   std::string robot_preset;  ///< empty when the chain was given as [[robot.links]]
-  RobotModel robot;
+  RobotModel robot;          ///< the plant: the true robot
+  /// [controller.robot]: the controller's own model when it differs from the plant's (model
+  /// mismatch: a payload, a link-length error); absent = the controller knows the plant.
+  std::optional<RobotModel> controller_robot;
   bool has_camera = false;
   CameraSpec camera;
   bool has_estimate = false;

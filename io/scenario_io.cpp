@@ -99,79 +99,127 @@ std::string ExpectedLength(const char* what, int len) {
 // ---------------------------------------------------------------------------------------------
 // Sections.
 
-void ReadRobot(const Reader& rd, const toml::table& t, Scenario* s) {
-  rd.CheckKeys(t, "robot", {"preset", "links", "tool", "armature", "gravity", "convention", "name"});
+// The fields of one link at `sec`; with `base` (an override) every field is optional and keeps
+// the base's value, without it alpha, a, d and m are required.
+Link ReadLink(const Reader& rd, const toml::table& lt, const std::string& sec, const Link* base) {
+  Link L = base ? *base : Link{};
+  auto or_base = [base](double v) { return base ? std::optional<double>(v) : std::nullopt; };
+  L.alpha = rd.Number(lt, sec, "alpha", or_base(L.alpha));
+  L.a = rd.Number(lt, sec, "a", or_base(L.a));
+  L.d = rd.Number(lt, sec, "d", or_base(L.d));
+  L.offset = rd.Number(lt, sec, "offset", L.offset);
+  L.mass = rd.NonNegative(lt, sec, "m", or_base(L.mass));
+  if (const toml::node* c = lt.get("com")) L.com = rd.Vector(*c, sec + ".com", 3, "m, link frame");
+  if (const toml::node* I = lt.get("inertia")) {
+    const toml::array* ia = I->as_array();
+    if (ia && ia->size() == 3 && (*ia)[0].is_number()) {
+      L.inertia = rd.Vector(*I, sec + ".inertia", 3, "[Ixx, Iyy, Izz]").asDiagonal();
+    } else {
+      L.inertia = rd.Matrix(*I, sec + ".inertia", 3, 3, "[Ixx, Iyy, Izz] or 3x3 about the COM");
+    }
+    Eigen::SelfAdjointEigenSolver<Matrix3d> es(L.inertia);
+    if ((L.inertia - L.inertia.transpose()).cwiseAbs().maxCoeff() > 1e-12 * (1 + L.inertia.norm()) ||
+        es.eigenvalues().minCoeff() < -1e-12 * (1 + L.inertia.norm()))
+      rd.Fail(I, sec + ".inertia", "a symmetric positive semidefinite inertia", Describe(*I));
+  }
+  L.Jm = rd.NonNegative(lt, sec, "Jm", L.Jm);
+  L.gear = rd.Number(lt, sec, "gear", L.gear);
+  return L;
+}
+
+// A robot model at `sec` ("robot" or "controller.robot"): a preset or [[SEC.links]]; `base`
+// (the plant's model, for the controller) when neither is given.
+void ReadRobotModel(const Reader& rd, const toml::table& t, const std::string& sec,
+                    const RobotModel* base, RobotModel* out, std::string* preset_name,
+                    std::vector<std::string>* warnings) {
   const toml::node* preset = t.get("preset");
   const toml::node* links = t.get("links");
   if (preset && links)
-    rd.Fail(links, "robot.links", "either robot.preset or [[robot.links]], not both", "both");
-  if (!preset && !links)
-    rd.Fail(&t, "robot.preset", "a robot preset name or [[robot.links]]", "neither");
-  RobotModel& m = s->robot;
+    rd.Fail(links, sec + ".links", "either " + sec + ".preset or [[" + sec + ".links]], not both", "both");
+  if (!preset && !links && !base)
+    rd.Fail(&t, sec + ".preset", "a robot preset name or [[" + sec + ".links]]", "neither");
+  RobotModel& m = *out;
   if (preset) {
-    const std::string name = rd.String(t, "robot", "preset", std::nullopt);
+    const std::string name = rd.String(t, sec, "preset", std::nullopt);
     if (!MakeRobotPreset(name, &m)) {
       std::string list;
       for (const std::string& p : RobotPresetNames()) list += (list.empty() ? "" : ", ") + p;
-      rd.Fail(preset, "robot.preset", "one of " + list, '"' + name + '"');
+      rd.Fail(preset, sec + ".preset", "one of " + list, '"' + name + '"');
     }
-    s->robot_preset = name;
+    if (preset_name) *preset_name = name;
     if (t.get("tool") || t.get("convention"))
-      rd.Fail(t.get("tool") ? t.get("tool") : t.get("convention"), "robot.preset",
-              "tool and convention only with [[robot.links]]", "a preset");
+      rd.Fail(t.get("tool") ? t.get("tool") : t.get("convention"), sec + ".preset",
+              "tool and convention only with [[" + sec + ".links]]", "a preset");
+  } else if (!links) {
+    m = *base;
   } else {
     m = RobotModel{};
-    m.name = rd.String(t, "robot", "name", std::string("custom"));
-    const std::string conv =
-        rd.Choice(t, "robot", "convention", "modified", {"modified", "standard"});
+    m.name = rd.String(t, sec, "name", std::string("custom"));
+    const std::string conv = rd.Choice(t, sec, "convention", "modified", {"modified", "standard"});
     m.convention = conv == "modified" ? DhConvention::kModified : DhConvention::kStandard;
     const toml::array* arr = links->as_array();
     if (!arr || arr->empty() || !arr->is_array_of_tables())
-      rd.Fail(links, "robot.links", "an array of tables [[robot.links]]", Describe(*links));
+      rd.Fail(links, sec + ".links", "an array of tables [[" + sec + ".links]]", Describe(*links));
     if (static_cast<int>(arr->size()) > kMaxJoints)
-      rd.Fail(links, "robot.links", "at most " + std::to_string(kMaxJoints) + " links",
+      rd.Fail(links, sec + ".links", "at most " + std::to_string(kMaxJoints) + " links",
               std::to_string(arr->size()));
     for (std::size_t i = 0; i < arr->size(); ++i) {
       const toml::table& lt = *(*arr)[i].as_table();
-      const std::string sec = "robot.links[" + std::to_string(i + 1) + "]";
-      rd.CheckKeys(lt, sec, {"alpha", "a", "d", "offset", "m", "com", "inertia", "Jm", "gear"});
-      Link L;
-      L.alpha = rd.Number(lt, sec, "alpha", std::nullopt);
-      L.a = rd.Number(lt, sec, "a", std::nullopt);
-      L.d = rd.Number(lt, sec, "d", std::nullopt);
-      L.offset = rd.Number(lt, sec, "offset", 0.0);
-      L.mass = rd.NonNegative(lt, sec, "m", std::nullopt);
-      if (const toml::node* c = lt.get("com")) L.com = rd.Vector(*c, sec + ".com", 3, "m, link frame");
-      if (const toml::node* I = lt.get("inertia")) {
-        const toml::array* ia = I->as_array();
-        if (ia && ia->size() == 3 && (*ia)[0].is_number()) {
-          L.inertia = rd.Vector(*I, sec + ".inertia", 3, "[Ixx, Iyy, Izz]").asDiagonal();
-        } else {
-          L.inertia = rd.Matrix(*I, sec + ".inertia", 3, 3, "[Ixx, Iyy, Izz] or 3x3 about the COM");
-        }
-        std::string why;
-        Eigen::SelfAdjointEigenSolver<Matrix3d> es(L.inertia);
-        if ((L.inertia - L.inertia.transpose()).cwiseAbs().maxCoeff() > 1e-12 * (1 + L.inertia.norm()) ||
-            es.eigenvalues().minCoeff() < -1e-12 * (1 + L.inertia.norm()))
-          rd.Fail(I, sec + ".inertia", "a symmetric positive semidefinite inertia", Describe(*I));
-      }
-      L.Jm = rd.NonNegative(lt, sec, "Jm", 0.0);
-      L.gear = rd.Number(lt, sec, "gear", 0.0);
-      m.links.push_back(L);
+      const std::string ls = sec + ".links[" + std::to_string(i + 1) + "]";
+      rd.CheckKeys(lt, ls, {"alpha", "a", "d", "offset", "m", "com", "inertia", "Jm", "gear"});
+      m.links.push_back(ReadLink(rd, lt, ls, nullptr));
     }
     if (const toml::node* tool = t.get("tool")) {
-      if (!tool->is_table()) rd.Fail(tool, "robot.tool", "a table { R = 3x3, t = [x, y, z] }", Describe(*tool));
+      if (!tool->is_table()) rd.Fail(tool, sec + ".tool", "a table { R = 3x3, t = [x, y, z] }", Describe(*tool));
       const toml::table& tt = *tool->as_table();
-      rd.CheckKeys(tt, "robot.tool", {"R", "t"});
-      if (tt.get("R")) m.tool_R = rd.Rotation(tt, "robot.tool", false, &s->warnings);
-      if (const toml::node* tv = tt.get("t")) m.tool_t = rd.Vector(*tv, "robot.tool.t", 3, "m");
+      rd.CheckKeys(tt, sec + ".tool", {"R", "t"});
+      if (tt.get("R")) m.tool_R = rd.Rotation(tt, sec + ".tool", false, warnings);
+      if (const toml::node* tv = tt.get("t")) m.tool_t = rd.Vector(*tv, sec + ".tool.t", 3, "m");
     }
     m.Finalize();
   }
-  m.armature = rd.Bool(t, "robot", "armature", false);
-  if (const toml::node* g = t.get("gravity")) m.gravity = rd.Vector(*g, "robot.gravity", 3, "m/s^2");
+  m.armature = rd.Bool(t, sec, "armature", base && !preset && !links ? base->armature : false);
+  if (const toml::node* g = t.get("gravity")) m.gravity = rd.Vector(*g, sec + ".gravity", 3, "m/s^2");
+}
+
+void ReadRobot(const Reader& rd, const toml::table& t, Scenario* s) {
+  rd.CheckKeys(t, "robot", {"preset", "links", "tool", "armature", "gravity", "convention", "name"});
+  ReadRobotModel(rd, t, "robot", nullptr, &s->robot, &s->robot_preset, &s->warnings);
   std::string why;
-  if (!ValidateRobotModel(m, &why)) rd.Fail(&t, "robot", "a valid chain", why);
+  if (!ValidateRobotModel(s->robot, &why)) rd.Fail(&t, "robot", "a valid chain", why);
+}
+
+// [controller.robot]: the controller's own model (model mismatch). Starts from a preset, from
+// [[controller.robot.links]] or, with neither, from the plant's robot; then
+// [[controller.robot.overrides]] change single fields of single links ({ link = 3, m = 4.2 }).
+void ReadController(const Reader& rd, const toml::table& t, Scenario* s) {
+  rd.CheckKeys(t, "controller", {"robot"});
+  const toml::table* rt = rd.Table(t, "controller", "robot", false);
+  if (!rt) return;
+  const std::string sec = "controller.robot";
+  rd.CheckKeys(*rt, sec, {"preset", "links", "tool", "armature", "gravity", "convention", "name", "overrides"});
+  RobotModel m;
+  ReadRobotModel(rd, *rt, sec, &s->robot, &m, nullptr, &s->warnings);
+  if (const toml::node* ov = rt->get("overrides")) {
+    const toml::array* arr = ov->as_array();
+    if (!arr || !arr->is_array_of_tables())
+      rd.Fail(ov, sec + ".overrides", "an array of tables [[controller.robot.overrides]]", Describe(*ov));
+    for (std::size_t k = 0; k < arr->size(); ++k) {
+      const toml::table& lt = *(*arr)[k].as_table();
+      const std::string os = sec + ".overrides[" + std::to_string(k + 1) + "]";
+      rd.CheckKeys(lt, os, {"link", "alpha", "a", "d", "offset", "m", "com", "inertia", "Jm", "gear"});
+      if (!lt.get("link")) rd.Fail(&lt, os + ".link", "the link's number, 1 to " + std::to_string(m.n()), "none");
+      const long long link = rd.Integer(lt, os, "link", 1, 1, m.n());
+      m.links[link - 1] = ReadLink(rd, lt, os, &m.links[link - 1]);
+    }
+    m.Finalize();
+  }
+  if (m.n() != s->robot.n())
+    rd.Fail(rt, sec, "a model with the plant's " + std::to_string(s->robot.n()) + " joints",
+            std::to_string(m.n()) + " joints");
+  std::string why;
+  if (!ValidateRobotModel(m, &why)) rd.Fail(rt, sec, "a valid chain", why);
+  s->controller_robot = m;
 }
 
 void ReadFeatures(const Reader& rd, const toml::table& t, Scenario* s) {
@@ -485,11 +533,12 @@ Scenario ParseScenario(const std::string& text, const std::string& source_name,
 
   Scenario s;
   rd.CheckKeys(root, "", {"name", "description", "robot", "camera", "estimate", "features", "task",
-                          "gains", "adaptation", "sim", "noise", "tune"});
+                          "gains", "adaptation", "sim", "noise", "tune", "controller"});
   s.name = rd.String(root, "", "name", std::string("unnamed"));
   s.description = rd.String(root, "", "description", std::string());
   ReadRobot(rd, *rd.Table(root, "", "robot", true), &s);
   ReadFeatures(rd, *rd.Table(root, "", "features", true), &s);
+  if (const toml::table* ct = rd.Table(root, "", "controller", false)) ReadController(rd, *ct, &s);
   if (const toml::table* c = rd.Table(root, "", "camera", full)) ReadCamera(rd, *c, &s);
   if (const toml::table* e = rd.Table(root, "", "estimate", full)) ReadEstimate(rd, *e, &s);
   const toml::table* task = rd.Table(root, "", "task", full);

@@ -47,21 +47,28 @@ std::string ScenarioToToml(const Scenario& s) {
   os << "# Resolved by uvs: presets expanded, defaults filled in.\n";
   os << "name = " << str(s.name) << "\n";
   os << "description = " << str(s.description) << "\n\n";
-  const RobotModel& m = s.robot;
+  // A chain written out in full, so that the file reads back to the same model.
+  auto chain = [&](const RobotModel& m, const std::string& sec) {
+    os << "name = " << str(m.name) << "\n";
+    os << "convention = " << (m.convention == DhConvention::kModified ? "\"modified\"" : "\"standard\"") << "\n";
+    os << "armature = " << (m.armature ? "true" : "false") << "\n";
+    os << "gravity = " << vec(m.gravity) << "\n";
+    os << "tool = { R = " << mat(m.tool_R) << ", t = " << vec(m.tool_t) << " }\n";
+    for (const Link& L : m.links) {
+      os << "\n[[" << sec << ".links]]\n";
+      os << "alpha = " << FormatNumber(L.alpha) << "\na = " << FormatNumber(L.a)
+         << "\nd = " << FormatNumber(L.d) << "\noffset = " << FormatNumber(L.offset)
+         << "\nm = " << FormatNumber(L.mass) << "\ncom = " << vec(L.com)
+         << "\ninertia = " << mat(L.inertia) << "\nJm = " << FormatNumber(L.Jm)
+         << "\ngear = " << FormatNumber(L.gear) << "\n";
+    }
+  };
   os << "[robot]\n";
   if (!s.robot_preset.empty()) os << "# expanded from preset " << str(s.robot_preset) << "\n";
-  os << "name = " << str(m.name) << "\n";
-  os << "convention = " << (m.convention == DhConvention::kModified ? "\"modified\"" : "\"standard\"") << "\n";
-  os << "armature = " << (m.armature ? "true" : "false") << "\n";
-  os << "gravity = " << vec(m.gravity) << "\n";
-  os << "tool = { R = " << mat(m.tool_R) << ", t = " << vec(m.tool_t) << " }\n";
-  for (const Link& L : m.links) {
-    os << "\n[[robot.links]]\n";
-    os << "alpha = " << FormatNumber(L.alpha) << "\na = " << FormatNumber(L.a)
-       << "\nd = " << FormatNumber(L.d) << "\noffset = " << FormatNumber(L.offset)
-       << "\nm = " << FormatNumber(L.mass) << "\ncom = " << vec(L.com)
-       << "\ninertia = " << mat(L.inertia) << "\nJm = " << FormatNumber(L.Jm)
-       << "\ngear = " << FormatNumber(L.gear) << "\n";
+  chain(s.robot, "robot");
+  if (s.controller_robot) {
+    os << "\n# The controller's own model (it differs from the plant's: model mismatch).\n[controller.robot]\n";
+    chain(*s.controller_robot, "controller.robot");
   }
   auto intrinsics = [&](const Intrinsics& k) {
     os << "au = " << FormatNumber(k.au) << "\nav = " << FormatNumber(k.av)

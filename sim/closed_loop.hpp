@@ -1,5 +1,7 @@
 // The closed loop of spec §6-§7 and §11: plant (robot + true camera) and controller (sees
 // measurements and theta-hat only), joined in ClosedLoopRhs and nowhere else (Drake style).
+// The controller's side is core/law_eval.hpp's EvaluateLaw (continuous) or EvaluateHeldLaw
+// with the terms an AdaptiveController holds (sampled): one law for simulation and robot.
 //
 // State x = (q, q-dot, theta-hat) in R^{2n+12}. The right-hand side is templated on the
 // scalar so that the CVODE Jacobian is the automatic derivative of this same function.
@@ -7,20 +9,10 @@
 
 #include <Eigen/Cholesky>
 
-#include "core/law.hpp"
-#include "core/robot.hpp"
+#include "core/law_eval.hpp"
+#include "core/law_mutation.hpp"
 
 namespace uvs {
-
-/// Deliberately wrong laws, for tests that show the Lyapunov check catching each
-/// (spec §7 lists them). Never set outside tests.
-enum class LawVariant {
-  kCorrect,
-  kNoHalfTerm,            ///< (a) the 1/2 z-dot term dropped from W
-  kHalfTermFlipped,       ///< (b) its sign flipped
-  kTorqueFromTrueTheta,   ///< (c) tau built from W theta (the true theta); theta-hat still adapts
-  kAdaptationK1Doubled,   ///< (d) the adaptive law uses 2 K1
-};
 
 /// The robot and the true camera: they make the measurements.
 struct Plant {
@@ -29,47 +21,23 @@ struct Plant {
   Vector12d theta = Vector12d::Zero();  ///< true camera, metric (|m3-bar| = 1)
 };
 
-/// What the controller knows: its robot model, the feature offsets, the desired image, the
-/// gains and the recorded history of Y. It never holds the true camera (except the test-only
-/// variant kTorqueFromTrueTheta, which needs it to be wrong).
-struct Controller {
-  const RobotModel* robot = nullptr;
-  const Features* features = nullptr;
-  Eigen::VectorXd xi_d;                      ///< 2p desired pixels
-  Gains gains;
-  Matrix12d YtY_history = Matrix12d::Zero(); ///< sum over kept samples (spec §8)
-  LawVariant variant = LawVariant::kCorrect;
-  Vector12d theta_for_torque = Vector12d::Zero();  ///< only for kTorqueFromTrueTheta
-
-  double BarWeight() const {
-    return variant == LawVariant::kNoHalfTerm ? 1.0
-           : variant == LawVariant::kHalfTermFlipped ? 1.5 : 0.5;
-  }
-  double K1Adaptation() const {
-    return variant == LawVariant::kAdaptationK1Doubled ? 2.0 * gains.K1 : gains.K1;
-  }
-};
-
-/// Terms the sampled-data controller holds between instants (spec §11).
-struct HeldTerms {
-  bool image = false;          ///< W and YtY come from the last camera instant
-  MatN12<double> W;            ///< n x 12
-  Matrix12d YtY = Matrix12d::Zero();  ///< current rows of that instant + history
-  bool torque = false;         ///< the joint loop is sampled: tau and q-dot are held
-  VectorNd tau;                ///< N m
-  VectorNd dq;                 ///< the joint loop's velocity (exact or differenced)
+/// The controller as the right-hand side sees it between two instants.
+struct LoopController {
+  const ControllerModel* model = nullptr;
+  /// model->robot is the plant's robot: one kinematics evaluation at the true q serves both
+  /// (the controller's measured q is the true q inside the integration).
+  bool shares_plant_model = true;
+  const Matrix12d* YtY_history = nullptr;  ///< continuous mode: the history's sum of Y^T Y
+  const HeldImage* held_image = nullptr;   ///< sampled mode: the camera terms held
+  bool torque_held = false;                ///< sampled joint loop: tau and q-dot held
+  VectorNd tau_held, dq_held;
+  LawUnderTest law;                        ///< kCorrect outside tests (continuous mode only)
 };
 
 /// Scratch of one evaluation; allocate once, reuse (no heap use inside the RHS).
 template <class S> struct LoopWorkspace {
-  RobotData<S> robot;
-  FeatureData<S> features;
-};
-
-/// Everything the RHS computes that outputs also need.
-template <class S> struct LoopTerms {
-  VecN<S> tau;        ///< torque in force (N m)
-  S Ytheta_sq = S(0); ///< |Y theta-hat|^2 with the Y in force
+  LawWorkspace<S> plant;  ///< the plant's kinematics, dynamics and feature points at q
+  LawWorkspace<S> ctrl;   ///< the controller model's, when it differs from the plant's
 };
 
 /// The plant's measurement: every point's pixel under the true camera (2p, u1 v1 ...).
@@ -83,118 +51,97 @@ void TrueImage(const Plant& plant, const FeatureData<S>& fd, Eigen::Matrix<S, 2 
   }
 }
 
-/// The controller's side of one evaluation: W, (Y^T Y) theta-hat, |Y theta-hat|^2 (with the Y
-/// in force), the torque and the velocity the adaptation uses. Needs ComputeKinematics and
-/// ComputeDynamics at q in ws->robot.
+/// The controller's terms at (q, q-dot, theta-hat). Needs ComputeKinematics and
+/// ComputeDynamics of the plant at q in ws->plant.robot.
 template <class S>
-void ControlTerms(const Plant& plant, const Controller& ctrl, const HeldTerms& held,
-                  const VecN<S>& dq, const Vec12<S>& theta_hat, LoopWorkspace<S>* ws,
-                  MatN12<S>* W, Vec12<S>* YtY_theta, LoopTerms<S>* terms, VecN<S>* dq_adapt) {
-  const RobotData<S>& rd = ws->robot;
-  YtY_theta->setZero();
-  terms->Ytheta_sq = S(0);
-  if (held.image) {
-    *W = held.W.template cast<S>();
-    *YtY_theta = held.YtY.template cast<S>() * theta_hat;
-    terms->Ytheta_sq = theta_hat.dot(*YtY_theta);
-  } else {
-    FeatureData<S>& fd = ws->features;
-    ComputeFeatures(*plant.features, rd, &fd);
-    Eigen::Matrix<S, 2 * kMaxPoints, 1> xi;
-    TrueImage(plant, fd, &xi);
-    // controller: from here on only the measured image, its own model and theta-hat
-    *W = Regressor(fd, xi.head(2 * fd.p), ctrl.xi_d, ctrl.gains.Kp, ctrl.BarWeight());
-    *YtY_theta = ctrl.YtY_history.template cast<S>() * theta_hat;
-    terms->Ytheta_sq = theta_hat.dot(*YtY_theta);
-    CurrentProjectionTerms(fd, xi.head(2 * fd.p), theta_hat, YtY_theta, &terms->Ytheta_sq);
+void LoopLaw(const Plant& plant, const LoopController& c, const VecN<S>& q, const VecN<S>& dq,
+             const Vec12<S>& theta_hat, LoopWorkspace<S>* ws, LawTerms<S>* terms) {
+  if (c.held_image && c.torque_held) {
+    // The joint loop holds tau and its q-dot: the adaptation runs on that q-dot.
+    EvaluateHeldLaw(*c.model, *c.held_image, ws->plant.robot.G,
+                    VecN<S>(c.dq_held.template cast<S>()), theta_hat, terms);
+    terms->tau = c.tau_held.template cast<S>();
+    return;
   }
-  if (held.torque) {
-    terms->tau = held.tau.template cast<S>();
-    *dq_adapt = held.dq.template cast<S>();
-  } else {
-    const Vec12<S> th = ctrl.variant == LawVariant::kTorqueFromTrueTheta
-                            ? Vec12<S>(ctrl.theta_for_torque.template cast<S>())
-                            : theta_hat;
-    terms->tau = ControlTorque(rd.G, ctrl.gains.Kv, dq, *W, th);
-    *dq_adapt = dq;
+  const LawWorkspace<S>* lw = &ws->plant;
+  if (!c.shares_plant_model) {
+    ComputeLawKinematics(*c.model, q, &ws->ctrl);
+    lw = &ws->ctrl;
   }
+  if (c.held_image) {
+    EvaluateHeldLaw(*c.model, *c.held_image, lw->robot.G, dq, theta_hat, terms);
+    return;
+  }
+  ComputeFeatures(*plant.features, ws->plant.robot, &ws->plant.features);
+  Eigen::Matrix<S, 2 * kMaxPoints, 1> xi;
+  TrueImage(plant, ws->plant.features, &xi);
+  // controller: from here on only the measured image, its own model and theta-hat
+  EvaluateLaw(*c.model, *lw, dq, xi, theta_hat, *c.YtY_history, terms, c.law);
 }
 
 /// x-dot = f(x) of the closed loop. Layout: x = [q (n), q-dot (n), theta-hat (12)].
 ///   plant:       H q-ddot = tau - C q-dot - G
 ///   controller:  tau = G - Kv q-dot - W theta-hat                        (spec §6)
 ///                theta-hat-dot = (1/K1) W^T q-dot - K2 (Y^T Y) theta-hat  (spec §7)
-/// With `held.image`, W and Y^T Y are the held camera terms; with `held.torque`, tau and the
-/// adaptation's q-dot are the held joint-loop values (spec §11).
+/// with the held terms of spec §11 in sampled mode.
 template <class S>
-void ClosedLoopRhs(const Plant& plant, const Controller& ctrl, const HeldTerms& held,
-                   const S* x, S* xdot, LoopWorkspace<S>* ws, LoopTerms<S>* terms_out = nullptr) {
+void ClosedLoopRhs(const Plant& plant, const LoopController& c, const S* x, S* xdot,
+                   LoopWorkspace<S>* ws, LawTerms<S>* terms_out = nullptr) {
   const int n = plant.robot->n();
   const Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, 1>> X(x, 2 * n + kThetaSize);
   const VecN<S> q = X.head(n), dq = X.segment(n, n);
   const Vec12<S> theta_hat = X.template tail<kThetaSize>();
 
-  // Plant and controller share one robot model, so one kinematics evaluation at the true q
-  // serves both: in continuous mode the controller's measured q is the true q.
-  RobotData<S>& rd = ws->robot;
+  RobotData<S>& rd = ws->plant.robot;
   ComputeKinematics(*plant.robot, q, &rd);
   ComputeDynamics(*plant.robot, &rd);
-  MatN12<S> W(n, kThetaSize);
-  Vec12<S> YtY_theta;
-  LoopTerms<S> local;
-  LoopTerms<S>& terms = terms_out ? *terms_out : local;
-  VecN<S> dq_adapt(n);
-  ControlTerms(plant, ctrl, held, dq, theta_hat, ws, &W, &YtY_theta, &terms, &dq_adapt);
+  LawTerms<S> local;
+  LawTerms<S>& terms = terms_out ? *terms_out : local;
+  LoopLaw(plant, c, q, dq, theta_hat, ws, &terms);
 
   const VecN<S> Cdq = CoriolisTimesVelocity(*plant.robot, rd, dq);
-  const Vec12<S> theta_rate =
-      ThetaHatRate(ctrl.K1Adaptation(), ctrl.gains.K2, W, dq_adapt, YtY_theta);
   const VecN<S> ddq = rd.H.llt().solve(terms.tau - Cdq - rd.G);
-
   for (int i = 0; i < n; ++i) {
     xdot[i] = dq(i);
     xdot[n + i] = ddq(i);
   }
-  for (int k = 0; k < kThetaSize; ++k) xdot[2 * n + k] = theta_rate(k);
+  for (int k = 0; k < kThetaSize; ++k) xdot[2 * n + k] = terms.theta_hat_rate(k);
 }
 
-/// The outputs of the loop at x without the dynamics solve: the torque in force and
-/// |Y theta-hat|^2. Fills ws->robot (kinematics, H, G).
+/// The controller's terms at x (torque in force, |Y theta-hat|^2) without the dynamics solve.
+/// Fills ws->plant (kinematics, H, G).
 template <class S>
-LoopTerms<S> ClosedLoopOutputs(const Plant& plant, const Controller& ctrl, const HeldTerms& held,
-                               const S* x, LoopWorkspace<S>* ws) {
+LawTerms<S> ClosedLoopOutputs(const Plant& plant, const LoopController& c, const S* x,
+                              LoopWorkspace<S>* ws) {
   const int n = plant.robot->n();
   const Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, 1>> X(x, 2 * n + kThetaSize);
   const VecN<S> q = X.head(n), dq = X.segment(n, n);
-  const Vec12<S> theta_hat = X.template tail<kThetaSize>();
-  ComputeKinematics(*plant.robot, q, &ws->robot);
-  ComputeDynamics(*plant.robot, &ws->robot);
-  MatN12<S> W(n, kThetaSize);
-  Vec12<S> YtY_theta;
-  LoopTerms<S> terms;
-  VecN<S> dq_adapt(n);
-  ControlTerms(plant, ctrl, held, dq, theta_hat, ws, &W, &YtY_theta, &terms, &dq_adapt);
+  ComputeKinematics(*plant.robot, q, &ws->plant.robot);
+  ComputeDynamics(*plant.robot, &ws->plant.robot);
+  LawTerms<S> terms;
+  LoopLaw(plant, c, q, dq, Vec12<S>(X.template tail<kThetaSize>()), ws, &terms);
   return terms;
 }
 
 /// |Y theta-hat|^2 with the Y in force (held, or the current points + history), without the
 /// dynamics: what V-dot expected needs.
 template <class S>
-S ProjectionResidualSq(const Plant& plant, const Controller& ctrl, const HeldTerms& held,
-                       const S* x, LoopWorkspace<S>* ws) {
+S LoopProjectionResidualSq(const Plant& plant, const LoopController& c, const S* x,
+                           LoopWorkspace<S>* ws) {
   const int n = plant.robot->n();
   const Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, 1>> X(x, 2 * n + kThetaSize);
   const Vec12<S> theta_hat = X.template tail<kThetaSize>();
-  if (held.image) return theta_hat.dot(held.YtY.template cast<S>() * theta_hat);
-  ComputeKinematics(*plant.robot, VecN<S>(X.head(n)), &ws->robot);
-  FeatureData<S>& fd = ws->features;
-  ComputeFeatures(*plant.features, ws->robot, &fd);
+  if (c.held_image) return theta_hat.dot(c.held_image->YtY.template cast<S>() * theta_hat);
+  const VecN<S> q = X.head(n);
+  PositionFeatures(*plant.robot, *plant.features, q, &ws->plant.robot, &ws->plant.features);
   Eigen::Matrix<S, 2 * kMaxPoints, 1> xi;
-  TrueImage(plant, fd, &xi);
-  Vec12<S> YtY_theta = ctrl.YtY_history.template cast<S>() * theta_hat;
-  S sq = theta_hat.dot(YtY_theta);
-  CurrentProjectionTerms(fd, xi.head(2 * fd.p), theta_hat, &YtY_theta, &sq);
-  return sq;
+  TrueImage(plant, ws->plant.features, &xi);
+  const LawWorkspace<S>* lw = &ws->plant;
+  if (!c.shares_plant_model) {
+    PositionFeatures(c.model->robot, c.model->features, q, &ws->ctrl.robot, &ws->ctrl.features);
+    lw = &ws->ctrl;
+  }
+  return ProjectionResidualSq(*lw, xi, theta_hat, *c.YtY_history);
 }
 
 }  // namespace uvs

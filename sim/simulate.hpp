@@ -9,11 +9,14 @@
 #include <vector>
 
 #include "core/scenario.hpp"
-#include "sim/closed_loop.hpp"
 #include "core/history.hpp"
 #include "sim/budget.hpp"
 
 namespace uvs {
+
+/// Deliberately wrong laws for uvs's own tests (core/law_mutation.hpp, not installed); the
+/// value-initialized LawVariant{} is the law of the spec.
+enum class LawVariant : int;
 
 enum class JacobianMode {
   kAutoDiff,          ///< exact, ceres::Jet through ClosedLoopRhs
@@ -34,7 +37,7 @@ struct SimulationOptions {
                                   ///< projection's singularity at z = 0
   double convergence_time_tol = 1e-6;  ///< s; crossings located on the dense output
   bool record_trajectory = true;  ///< false: integrate and summarize only (benchmarks)
-  LawVariant law = LawVariant::kCorrect;  ///< test-only: deliberately wrong laws
+  LawVariant law{};  ///< test-only (continuous mode): deliberately wrong laws; {} = the spec's
 
   bool IsValid(std::string* why) const;
 };

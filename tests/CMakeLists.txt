@@ -5,9 +5,9 @@ include(GoogleTest)
 # One test program per source folder, mirroring it.
 add_executable(test_core
   core/test_robot.cpp core/test_camera.cpp core/test_law.cpp core/test_format.cpp
-  core/test_history.cpp)
+  core/test_history.cpp core/test_controller.cpp)
 target_include_directories(test_core PRIVATE ${orocos_kdl_INCLUDE_DIRS})
-target_link_libraries(test_core PRIVATE uvs_core ${orocos_kdl_LIBRARIES} GTest::gtest_main)
+target_link_libraries(test_core PRIVATE uvs_core uvs_io ${orocos_kdl_LIBRARIES} GTest::gtest_main)
 gtest_discover_tests(test_core DISCOVERY_TIMEOUT 60)
 
 add_executable(test_io io/test_scenario.cpp io/test_log.cpp io/test_input_limits.cpp io/test_output_dir.cpp)
@@ -15,7 +15,7 @@ target_link_libraries(test_io PRIVATE uvs_io GTest::gtest_main)
 target_include_directories(test_io PRIVATE ${CMAKE_SOURCE_DIR})
 gtest_discover_tests(test_io DISCOVERY_TIMEOUT 60)
 
-add_executable(test_sim sim/test_simulate.cpp)
+add_executable(test_sim sim/test_simulate.cpp sim/test_controller_loop.cpp)
 target_link_libraries(test_sim PRIVATE uvs_sim uvs_verify uvs_io GTest::gtest_main)
 target_include_directories(test_sim PRIVATE ${CMAKE_SOURCE_DIR})
 gtest_discover_tests(test_sim DISCOVERY_TIMEOUT 60)
@@ -46,6 +46,11 @@ target_link_libraries(test_cli PRIVATE uvs_io GTest::gtest_main)
 target_include_directories(test_cli PRIVATE ${CMAKE_SOURCE_DIR})
 add_dependencies(test_cli uvs)
 gtest_discover_tests(test_cli DISCOVERY_TIMEOUT 60)
+
+if(TARGET robot_loop)
+  add_test(NAME example_robot_loop COMMAND robot_loop)
+  set_tests_properties(example_robot_loop PROPERTIES TIMEOUT 300)
+endif()
 
 # The install tree: a consumer project builds and runs against `cmake --install`'s prefix.
 add_test(NAME install_consumer

@@ -102,7 +102,7 @@ Certificate CertifyRegion(const VerifyOptions& options, const Scenario& s) {
   const double A = 0.5 * K1 * tt, B = D + K1 * sdot;  // C enters through V0 below
   cert.lambda = B > 0 ? B / (2 * A) : 1.0;
   cert.c_lambda = cert.lambda * cert.c_star;
-  cert.V0 = KE0 + cert.lambda * E0 + 0.5 * K1 * (cert.lambda * th - th0).squaredNorm();
+  cert.V0 = LyapunovFromParts(KE0, E0, K1, th, th0, cert.lambda);
   cert.certified = B > 0 && cert.V0 < cert.c_lambda;
   // What would certify: the largest K1 (g(K1) = (D + K1 s)^2 - K1 tt (K1 hh + 2 KE0) > 0 with
   // D + K1 s > 0), and the largest angle between theta-hat0 and theta at |theta-hat0| fixed.

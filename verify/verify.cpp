@@ -232,8 +232,11 @@ void Verify(const VerifyOptions& options, const Scenario& s, const SimulationRes
   const int n = s.robot.n();
   const Vector12d theta = s.camera.Theta();
   const Eigen::VectorXd xi_d = ProjectFeatures(s.robot, s.features, theta, s.task.desired_q).xi;
+  // With a model mismatch ([controller.robot]) the controller's G and Y are not the plant's:
+  // Y theta != 0 and gravity is not cancelled, so the identity of spec §7 does not hold.
+  const bool mismatch = s.controller_robot.has_value();
   const bool exact = s.sim.mode == SimMode::kContinuous && s.noise.pixel_sigma == 0.0 &&
-                     !s.noise.quantize && s.sim.delay_samples == 0;
+                     !s.noise.quantize && s.sim.delay_samples == 0 && !mismatch;
 
   // ---- Pointwise quantities over time, and the history rank where the kept set changes.
   Table& ts = report->timeseries;
@@ -270,7 +273,11 @@ void Verify(const VerifyOptions& options, const Scenario& s, const SimulationRes
                       : applies ? (id.residual <= tol ? Verdict::kPass : Verdict::kFail)
                                 : Verdict::kNotApplicable;
     std::string note = "max |V - V0 - integral Vdot_expected| / integral |Vdot_expected|";
-    if (!exact)
+    if (mismatch)
+      note = "the controller's robot model differs from the plant's ([controller.robot]): the "
+             "identity does not apply; it is violated by " + Fmt(id.residual) +
+             " of the dissipation (information" + std::string(options.strict ? "; --strict makes it a check)" : ")");
+    else if (!exact)
       note = "the identity holds only for continuous exact control; here it is violated by " +
              Fmt(id.residual) + " of the dissipation (a fact, not a failure" +
              (options.strict ? "; --strict makes it one)" : ")");
@@ -295,8 +302,7 @@ void Verify(const VerifyOptions& options, const Scenario& s, const SimulationRes
   for (double lam : grid) {
     double vmin = std::numeric_limits<double>::infinity(), rise = 0.0;
     for (std::size_t k = 0; k < rows.size(); ++k) {
-      const double V = pw[k].kinetic + lam * pw[k].image +
-                       0.5 * s.gains.K1 * (lam * theta - rows[k].theta_hat).squaredNorm();
+      const double V = LyapunovFromParts(pw[k].kinetic, pw[k].image, s.gains.K1, theta, rows[k].theta_hat, lam);
       vmin = std::min(vmin, V);
       rise = std::max(rise, V - vmin);
     }
@@ -430,7 +436,7 @@ void Verify(const VerifyOptions& options, const Scenario& s, const SimulationRes
                        has_history ? hranks[k].sigma_ratio : kNaN, has_history ? hranks[k].planarity : kNaN,
                        pw[k].psi_ratio, pw[k].Mbar_cond, pw[k].L_rank, pw[k].L_sigma_min, pw[k].L_ratio,
                        pw[k].L_dxi_rel, pw[k].H_min_eig, pw[k].skew,
-                       pw[k].kinetic + lam * pw[k].image + 0.5 * s.gains.K1 * (lam * theta - rows[k].theta_hat).squaredNorm()});
+                       LyapunovFromParts(pw[k].kinetic, pw[k].image, s.gains.K1, theta, rows[k].theta_hat, lam)});
   }
 
   // ---- Certified region

@@ -11,6 +11,8 @@
 #include <gtest/gtest.h>
 
 #include "io/scenario_io.hpp"
+#include "core/controller.hpp"
+#include "sim/closed_loop.hpp"
 #include "sim/simulate.hpp"
 #include "verify/lyapunov.hpp"
 #include "tests/common/random_scenarios.hpp"
@@ -543,19 +545,56 @@ TEST(Simulate, RightHandSideDoesNotAllocate) {
   plant.robot = &s.robot;
   plant.features = &s.features;
   plant.theta = s.camera.Theta();
-  Controller ctrl;
-  ctrl.robot = &s.robot;
-  ctrl.features = &s.features;
-  ctrl.xi_d = ProjectFeatures(s.robot, s.features, plant.theta, s.task.desired_q).xi;
-  ctrl.gains = s.gains;
-  HeldTerms held;
+  const ControllerModel model = MakeControllerModel(s);
+  const Matrix12d YtY_history = Matrix12d::Zero();
+  LoopController ctrl;
+  ctrl.model = &model;
+  ctrl.YtY_history = &YtY_history;
   auto ws = std::make_unique<LoopWorkspace<double>>();
   Eigen::VectorXd x(18), f(18);
   x << s.task.q0, Eigen::Vector3d(0.1, -0.2, 0.3), s.estimate.Theta();
   const long before = g_allocations.load();
-  for (int k = 0; k < 10; ++k) ClosedLoopRhs(plant, ctrl, held, x.data(), f.data(), ws.get());
+  for (int k = 0; k < 10; ++k) ClosedLoopRhs(plant, ctrl, x.data(), f.data(), ws.get());
+  // The controller with its own model (a mismatch) goes through a second workspace: no heap either.
+  ctrl.shares_plant_model = false;
+  for (int k = 0; k < 10; ++k) ClosedLoopRhs(plant, ctrl, x.data(), f.data(), ws.get());
   EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_TRUE(f.allFinite());
+}
+
+TEST(Simulate, ControllerStepsDoNotAllocate) {
+  // After construction, the step functions of a robot loop touch only fixed-capacity storage:
+  // images (whole and partial), torques from velocities and from encoders, Advance with a new
+  // eigenbasis after each image, the recorded history filling and replacing samples.
+  const Scenario s = LoadScenarioPreset("thesis-sim2", {"adaptation.history=\"recorded\"", "adaptation.record_max=5",
+                                                        "adaptation.record_period=0.01"});
+  ControllerModel model = MakeControllerModel(s);
+  model.joint_period = 0.001;
+  AdaptiveController c(model);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  std::vector<VectorNd> qs;
+  std::vector<Eigen::VectorXd> xis;
+  for (int k = 0; k < 50; ++k) {
+    VectorNd q = s.task.q0;
+    for (int i = 0; i < 3; ++i) q(i) += u(rng);
+    qs.push_back(q);
+    xis.push_back(ProjectFeatures(s.robot, s.features, s.camera.Theta(), q).xi);
+  }
+  VectorNd tau(3);
+  Visibility partial;
+  partial.set(0).set(1);
+  const long before = g_allocations.load();
+  for (int k = 0; k < 50; ++k) {
+    c.OnImage(0.01 * k, qs[k], xis[k], k % 7 == 3 ? partial : Visibility().set());
+    c.Torque(0.01 * k, qs[k], Eigen::Vector3d(0.1, 0.0, -0.1), &tau);
+    c.TorqueFromEncoders(0.01 * k, qs[k], &tau);
+    c.Advance(0.001);
+    c.Record(0.01 * k + 0.005, qs[k], xis[k]);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_GT(c.history().kept(), 1);
+  EXPECT_TRUE(c.theta_hat().allFinite());
 }
 
 TEST(Simulate, SampleHistoryOfferAndAddDoNotAllocate) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "io/scenario_io.hpp"
+#include "core/law_mutation.hpp"
 #include "sim/simulate.hpp"
 #include "tests/common/random_scenarios.hpp"
 #include "verify/verify.hpp"
