@@ -53,7 +53,8 @@ target_link_libraries(uvs_sim PUBLIC uvs_core
           SUNDIALS::sunlinsoldense_shared Ceres::ceres)
 
 # ---- identify: batch identification of theta with Ceres
-add_library(uvs_identify identify/identify.cpp identify/robust_start.cpp)
+add_library(uvs_identify identify/identify.cpp identify/robust_start.cpp identify/interpolation.cpp
+  identify/two_stream.cpp)
 target_link_libraries(uvs_identify PUBLIC uvs_core PRIVATE Ceres::ceres)
 
 # ---- verify: numeric checks of the proofs
@@ -83,7 +84,7 @@ add_custom_command(
   DEPENDS ${UVS_PRESETS} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedPresets.cmake
   COMMENT "Embedding scenario presets" VERBATIM)
 add_library(uvs_io io/scenario_io.cpp io/scenario_toml.cpp io/atomic_file.cpp io/json_io.cpp io/csv_io.cpp io/output_dir.cpp
-  io/sim_output.cpp io/log_io.cpp io/identify_output.cpp
+  io/sim_output.cpp io/log_io.cpp io/stream_log_io.cpp io/identify_output.cpp
   io/verify_output.cpp io/tune_io.cpp ${UVS_PRESETS_CPP})
 target_compile_definitions(uvs_io PRIVATE UVS_VERSION="${PROJECT_VERSION}")
 if(UVS_BUILD_FUZZ)

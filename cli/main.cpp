@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <unistd.h>
 #include <thread>
 #include <algorithm>
@@ -25,7 +26,9 @@
 #include "io/output_dir.hpp"
 #include "io/scenario_io.hpp"
 #include "io/identify_output.hpp"
+#include "io/errors.hpp"
 #include "io/log_io.hpp"
+#include "io/stream_log_io.hpp"
 #include "io/sim_output.hpp"
 #include "reports/report.hpp"
 #include "io/tune_io.hpp"
@@ -194,45 +197,142 @@ int RunSimulate(const ScenarioSource& src, const std::string& out, const std::st
 }
 
 struct IdentifyArgs {
-  std::string log, out, loss = "huber", compare;
+  std::string log, out, loss = "huber", compare, pixel_columns;
+  // The two-stream form (issue 18)
+  std::string joints, pixels, poses, latency = "0", latency_range = "0,0.3", interp = "cubic", joint_names;
+  double max_gap = 0.0;
   bool force = false;
   ScenarioSource src;
   uvs::LogReadOptions read;
   uvs::IdentifyOptions options;
 };
 
-int RunIdentify(IdentifyArgs a) {
-  CheckOutput(a.out, a.force, {a.compare, std::filesystem::path(a.log).parent_path().string()});
-  const uvs::Scenario s = a.src.Load(uvs::ScenarioNeeds::kRobotFeatures);
-  PrintWarnings(s);
-  uvs::LogReadReport report;
-  const uvs::IdentificationData data =
-      uvs::ReadIdentificationLog(a.log, s.robot.n(), s.features.p(), a.read, &report);
-  for (const std::string& skipped : report.skipped) std::cerr << "uvs: skipped " << skipped << "\n";
-  std::optional<uvs::OnlineEstimate> online;
-  if (!a.compare.empty()) online = uvs::ReadOnlineEstimate(a.compare);
-  uvs::IdentifyOptions options = a.options;
-  options.loss = a.loss == "cauchy" ? uvs::RobustLoss::kCauchy
-                 : a.loss == "none" ? uvs::RobustLoss::kNone : uvs::RobustLoss::kHuber;
-  std::optional<uvs::Vector12d> truth;
-  if (s.has_camera) truth = s.camera.Theta();
-  uvs::IdentifyResult result;
-  uvs::Identify(options, s.robot, s.features, data, truth, &result);
-  for (const std::string& w : result.summary.warnings) std::cerr << "uvs: warning: " << w << "\n";
-  uvs::WriteIdentificationOutput(a.out, result, report, truth, online,
-                                 s.camera.has_image_size ? s.camera.width : 0,
-                                 s.camera.has_image_size ? s.camera.height : 0, a.force);
-  std::cout << a.log << ": " << result.summary.BriefReport() << " -> " << a.out << "\n";
-  switch (result.summary.status) {
+int IdentifyExitCode(const uvs::IdentifySummary& s) {
+  switch (s.status) {
     case uvs::IdentifyStatus::kNotIdentifiable:
-      std::cerr << "uvs: " << result.summary.message << "\n";
+      std::cerr << "uvs: " << s.message << "\n";
       return kNotIdentifiable;
     case uvs::IdentifyStatus::kFailed:
-      std::cerr << "uvs: " << result.summary.message << "\n";
+      std::cerr << "uvs: " << s.message << "\n";
       return kRunStopped;
     default:
       return kDone;
   }
+}
+
+uvs::IdentifyOptions IdentifyOptionsOf(const IdentifyArgs& a) {
+  uvs::IdentifyOptions options = a.options;
+  options.loss = a.loss == "cauchy" ? uvs::RobustLoss::kCauchy
+                 : a.loss == "none" ? uvs::RobustLoss::kNone : uvs::RobustLoss::kHuber;
+  return options;
+}
+
+double FiniteNumber(const std::string& text, const std::string& flag, const std::string& expected) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v))
+    throw uvs::InputError("uvs identify", 0, flag, expected, "\"" + uvs::ShortenForMessage(text) + "\"");
+  return v;
+}
+
+// --joints/--poses with --pixels: images paired with the interpolated stream at t - latency.
+int RunIdentifyTwoStream(const IdentifyArgs& a) {
+  if (!a.log.empty()) throw uvs::InputError("uvs identify", 0, "log", "either a LOG or --joints/--poses with --pixels", "both");
+  if (a.pixels.empty()) throw uvs::InputError("uvs identify", 0, "--pixels", "a PIXELS.csv beside --joints or --poses", "none");
+  if (a.joints.empty() == a.poses.empty())
+    throw uvs::InputError("uvs identify", 0, "--joints", "one of --joints and --poses", a.joints.empty() ? "neither" : "both");
+  const std::string track_file = a.joints.empty() ? a.poses : a.joints;
+  CheckOutput(a.out, a.force, {a.compare, std::filesystem::path(a.pixels).parent_path().string(),
+                               std::filesystem::path(track_file).parent_path().string()});
+  uvs::TwoStreamOptions o;
+  o.identify = IdentifyOptionsOf(a);
+  o.max_gap_s = a.max_gap;
+  {
+    const std::size_t comma = a.latency_range.find(',');
+    const std::string expected = "A,B in seconds with B > A";
+    if (comma == std::string::npos) throw uvs::InputError("uvs identify", 0, "--latency-range", expected, a.latency_range);
+    o.latency_min_s = FiniteNumber(a.latency_range.substr(0, comma), "--latency-range", expected);
+    o.latency_max_s = FiniteNumber(a.latency_range.substr(comma + 1), "--latency-range", expected);
+  }
+  if (a.latency == "auto") o.latency_mode = uvs::LatencyMode::kEstimate;
+  else o.latency_s = FiniteNumber(a.latency, "--latency", "SECONDS or auto");
+  std::string why;
+  if (!o.IsValid(&why)) throw uvs::InputError("uvs identify", 0, "", "valid options", why);
+  // The latencies an image may be paired at: the range searched, or the one given.
+  const bool fixed = o.latency_mode == uvs::LatencyMode::kFixed;
+  const double lat_lo = fixed ? o.latency_s : o.latency_min_s, lat_hi = fixed ? o.latency_s : o.latency_max_s;
+  const uvs::Scenario s = a.src.Load(uvs::ScenarioNeeds::kRobotFeatures);
+  PrintWarnings(s);
+  std::string pu, pv;
+  if (!a.pixel_columns.empty()) uvs::ParsePixelColumns(a.pixel_columns, "uvs identify", &pu, &pv);
+  std::vector<std::pair<std::string, uvs::StreamReadReport>> files;
+  const uvs::Interpolation interp = a.interp == "linear" ? uvs::Interpolation::kLinear : uvs::Interpolation::kCubic;
+  std::unique_ptr<uvs::PointTrack> track;
+  uvs::StreamReadReport tr, pr;
+  if (!a.joints.empty()) {
+    const uvs::JointStream js = uvs::ReadJointLog(a.joints, s.robot.n(), uvs::SplitNames(a.joint_names), &tr);
+    track = std::make_unique<uvs::JointTrack>(s.robot, s.features, js, interp);
+    files.emplace_back("joints", tr);
+  } else {
+    const uvs::PoseStream ps = uvs::ReadPoseLog(a.poses, &tr);
+    track = std::make_unique<uvs::PoseTrack>(s.features, ps, interp);
+    files.emplace_back("poses", tr);
+  }
+  const uvs::ImageStream images = uvs::ReadPixelLog(a.pixels, s.features.p(), pu, pv, &pr);
+  files.emplace_back("pixels", pr);
+  for (const auto& f : files) {
+    std::cerr << "uvs: " << f.second.rows << " rows of " << f.first << ": " << f.second.flavour << "\n";
+    for (const std::string& w : f.second.warnings) std::cerr << "uvs: warning: " << w << "\n";
+  }
+  uvs::CheckTimeOverlap(a.pixels, images, track->clock().Start(), track->clock().End(), lat_lo, lat_hi);
+  std::optional<uvs::OnlineEstimate> online;
+  if (!a.compare.empty()) online = uvs::ReadOnlineEstimate(a.compare);
+  std::optional<uvs::Vector12d> truth;
+  if (s.has_camera) truth = s.camera.Theta();
+  uvs::TwoStreamResult result;
+  uvs::IdentifyTwoStream(o, *track, images, truth, &result);
+  for (const std::string& w : result.summary.warnings) std::cerr << "uvs: warning: " << w << "\n";
+  for (const std::string& w : result.identification.summary.warnings) std::cerr << "uvs: warning: " << w << "\n";
+  uvs::LogReadReport log;
+  log.rows_read = result.summary.images;
+  log.rows_used = result.summary.images_used;
+  log.pixel_columns = (pu.empty() ? "u" : pu) + "," + (pv.empty() ? "v" : pv);
+  uvs::WriteIdentificationOutput(a.out, result.identification, log, truth, online,
+                                 s.camera.has_image_size ? s.camera.width : 0,
+                                 s.camera.has_image_size ? s.camera.height : 0, a.force,
+                                 uvs::TwoStreamJson(result.summary, files));
+  std::cout << a.pixels << " + " << track_file << " (" << uvs::ToString(interp) << "): " << result.summary.BriefReport()
+            << "; " << result.identification.summary.BriefReport() << " -> " << a.out << "\n";
+  return IdentifyExitCode(result.identification.summary);  // theta alone decides
+}
+
+int RunIdentify(IdentifyArgs a) {
+  if (!a.joints.empty() || !a.pixels.empty() || !a.poses.empty()) return RunIdentifyTwoStream(a);
+  if (a.log.empty()) throw uvs::InputError("uvs identify", 0, "log", "a LOG.csv, or --joints/--poses with --pixels", "none");
+  CheckOutput(a.out, a.force, {a.compare, std::filesystem::path(a.log).parent_path().string()});
+  const uvs::Scenario s = a.src.Load(uvs::ScenarioNeeds::kRobotFeatures);
+  PrintWarnings(s);
+  uvs::LogReadReport report;
+  if (!a.pixel_columns.empty()) uvs::ParsePixelColumns(a.pixel_columns, "uvs identify", &a.read.pixel_u, &a.read.pixel_v);
+  const uvs::IdentificationData data =
+      uvs::ReadIdentificationLog(a.log, s.robot.n(), s.features.p(), a.read, &report);
+  if (report.rows_without_image > 0)
+    std::cerr << "uvs: " << report.rows_without_image << " rows without an image (every " << report.pixel_columns
+              << " pixel empty) skipped\n";
+  for (const std::string& skipped : report.skipped) std::cerr << "uvs: skipped " << skipped << "\n";
+  std::optional<uvs::OnlineEstimate> online;
+  if (!a.compare.empty()) online = uvs::ReadOnlineEstimate(a.compare);
+  std::optional<uvs::Vector12d> truth;
+  if (s.has_camera) truth = s.camera.Theta();
+  uvs::IdentifyResult result;
+  uvs::Identify(IdentifyOptionsOf(a), s.robot, s.features, data, truth, &result);
+  for (const std::string& w : result.summary.warnings) std::cerr << "uvs: warning: " << w << "\n";
+  uvs::WriteIdentificationOutput(a.out, result, report, truth, online,
+                                 s.camera.has_image_size ? s.camera.width : 0,
+                                 s.camera.has_image_size ? s.camera.height : 0, a.force);
+  std::cout << a.log << " (pixels " << report.pixel_columns << "): " << result.summary.BriefReport() << " -> "
+            << a.out << "\n";
+  return IdentifyExitCode(result.summary);
 }
 
 struct VerifyArgs {
@@ -461,7 +561,19 @@ int main(int argc, char** argv) {
   id.options.num_threads = std::max(1u, std::thread::hardware_concurrency());
   CLI::App* identify = app.add_subcommand(
       "identify", "identify theta up to scale from a log (t, q1..qn, u1,v1..): linear SVD, then Ceres");
-  identify->add_option("log", id.log, "CSV log (a trajectory.csv of uvs simulate is one)")->required();
+  identify->add_option("log", id.log, "CSV log t,q1..qn,u1,v1.. (a trajectory.csv of uvs simulate is one)");
+  identify->add_option("--joints", id.joints, "two-stream form: joint log (t,q1..qn or a ROS /joint_states export)");
+  identify->add_option("--poses", id.poses, "two-stream form: tool-pose log t,x,y,z,qx,qy,qz,qw instead of --joints");
+  identify->add_option("--pixels", id.pixels, "two-stream form: detections t,u1,v1.. (an empty pair: not detected)");
+  identify->add_option("--latency", id.latency, "two-stream: image latency in seconds, or auto (estimated)")
+      ->type_name("SECONDS|auto")->capture_default_str();
+  identify->add_option("--latency-range", id.latency_range, "two-stream: --latency auto searches A..B seconds")
+      ->type_name("A,B")->capture_default_str();
+  identify->add_option("--interp", id.interp, "two-stream: interpolation of the joint (pose) stream")
+      ->capture_default_str()->check(CLI::IsMember({"linear", "cubic"}));
+  identify->add_option("--max-gap", id.max_gap, "two-stream: skip images in a joint-stream gap longer than this "
+                       "(s; 0: 5x the median joint period)")->capture_default_str()->check(CLI::NonNegativeNumber & kFinite);
+  identify->add_option("--joint-names", id.joint_names, "ROS joint logs: the robot's joints by name, in order (a,b,c)");
   identify->add_option("--scenario", id.src.file, "scenario with [robot] and [features] ([camera]: ground truth)");
   identify->add_option("--preset", id.src.preset, "a built-in scenario for the robot and features");
   identify->add_option("--set", id.src.overrides, "override a scenario value: section.key=value");
@@ -470,6 +582,9 @@ int main(int argc, char** argv) {
   identify->add_option("--every", id.read.every, "use every N-th row")->check(CLI::PositiveNumber);
   identify->add_option("--max-samples", id.read.max_samples, "thin evenly to at most this many samples")
       ->check(CLI::NonNegativeNumber);
+  identify->add_option("--pixel-columns", id.pixel_columns,
+                       "pixel column prefixes PREFIX_U,PREFIX_V (default: mu,mv when the log has them, else u,v)")
+      ->type_name("PREFIX_U,PREFIX_V");
   identify->add_option("--t-min", id.read.t_min, "time window start (s)")->check(kFinite);
   identify->add_option("--t-max", id.read.t_max, "time window end (s)")->check(kFinite);
   identify->add_option("--loss", id.loss, "robust loss")->check(CLI::IsMember({"huber", "cauchy", "none"}));

@@ -25,12 +25,12 @@ set(UVS_PUBLIC_HEADERS
   core/history.hpp core/rank.hpp core/scenario.hpp core/inspect.hpp core/format.hpp
   ${UVS_EXTRA_PUBLIC_HEADERS}
   sim/simulate.hpp sim/budget.hpp sim/closed_loop.hpp sim/noise.hpp
-  identify/identify.hpp
+  identify/identify.hpp identify/interpolation.hpp identify/two_stream.hpp
   verify/verify.hpp verify/lyapunov.hpp
   tune/tune.hpp
   io/errors.hpp io/scenario_io.hpp io/csv_io.hpp io/json_io.hpp io/json_util.hpp
   io/atomic_file.hpp io/output_dir.hpp io/log_io.hpp io/sim_output.hpp
-  io/identify_output.hpp io/verify_output.hpp io/tune_io.hpp
+  io/identify_output.hpp io/stream_log_io.hpp io/verify_output.hpp io/tune_io.hpp
   reports/report.hpp)
 list(REMOVE_DUPLICATES UVS_PUBLIC_HEADERS)
 # <uvs/uvs.hpp>: every public header at once (the consumer test compiles it, so a public header

@@ -82,7 +82,7 @@ Vector12d Denormalized(const HartleyNormalization& nz, const Vector12d& theta_n,
 }
 
 // "12 (t = 0.12 s), 40 (t = 0.4 s)": at most 10 samples, then how many more.
-std::string SampleList(const std::vector<int>& samples, const IdentificationData& data) {
+std::string SampleList(const std::vector<int>& samples, const PointObservations& data) {
   std::string s = samples.size() == 1 ? "sample " : "samples ";
   for (std::size_t k = 0; k < samples.size() && k < 10; ++k)
     s += (k ? ", " : "") + std::to_string(samples[k]) + " (t = " + FormatSig(data.t[samples[k]], 6) + " s)";
@@ -146,28 +146,40 @@ std::string IdentifySummary::BriefReport() const {
 void Identify(const IdentifyOptions& options, const RobotModel& robot, const Features& features,
               const IdentificationData& data, const std::optional<Vector12d>& truth,
               IdentifyResult* result) {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("IdentifyOptions: " + why);
-  *result = IdentifyResult{};
-  IdentifySummary& sum = result->summary;
-  const auto wall0 = std::chrono::steady_clock::now();
-  const int p = features.p();
-  sum.samples = data.size();
-
   // Observations: every point of every sample, positioned by forward kinematics.
-  std::vector<Observation> obs;
-  obs.reserve(static_cast<std::size_t>(data.size()) * p);
-  std::vector<Vector3d> pts;
-  pts.reserve(obs.capacity());
+  const int p = features.p();
+  PointObservations po;
+  po.x.reserve(static_cast<std::size_t>(data.size()) * p);
+  po.xi.reserve(po.x.capacity());
+  po.point.reserve(po.x.capacity());
   for (int j = 0; j < data.size(); ++j) {
     RobotData<double> rd;
     ComputeKinematics(robot, data.q[j], &rd);
     FeatureData<double> fd;
     ComputeFeatures(features, rd, &fd);
-    for (int i = 0; i < p; ++i) {
-      obs.push_back({fd.x[i], data.pixels[j].segment<2>(2 * i), j, i});
-      pts.push_back(fd.x[i]);
-    }
+    for (int i = 0; i < p; ++i) po.Add(fd.x[i], data.pixels[j].segment<2>(2 * i), i);
+    po.EndSample(data.t[j]);
+  }
+  IdentifyPoints(options, po, p, truth, result);
+}
+
+void IdentifyPoints(const IdentifyOptions& options, const PointObservations& data, int p,
+                    const std::optional<Vector12d>& truth, IdentifyResult* result) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("IdentifyOptions: " + why);
+  *result = IdentifyResult{};
+  IdentifySummary& sum = result->summary;
+  const auto wall0 = std::chrono::steady_clock::now();
+  sum.samples = data.samples();
+  std::vector<Observation> obs;
+  obs.reserve(data.x.size());
+  for (int j = 0; j < data.samples(); ++j)
+    for (int k = data.begin[j]; k < data.begin[j + 1]; ++k) obs.push_back({data.x[k], data.xi[k], j, data.point[k]});
+  const std::vector<Vector3d>& pts = data.x;
+  if (obs.empty()) {
+    sum.status = IdentifyStatus::kNotIdentifiable;
+    sum.message = "no observations: theta is not identifiable";
+    return;
   }
   sum.observations = static_cast<int>(obs.size());
 
@@ -202,6 +214,7 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   const HartleyNormalization nz = MakeHartleyNormalization(pts, pixels);
   StartObservations so;
   so.p = p;
+  so.begin = data.begin;
   so.s2 = nz.s2;
   so.x.reserve(obs.size());
   so.xi.reserve(obs.size());
@@ -230,7 +243,7 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   } else {
     start.theta_n = theta_n_all;
     start.singular_values = sv;
-    start.inlier.assign(data.size(), 1);
+    start.inlier.assign(data.samples(), 1);
   }
   sum.start_sampled = start.sampled;
   sum.start_hypotheses = start.hypotheses;
@@ -238,9 +251,9 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   sum.start_sigma_px = start.sigma_px;
   sum.start_singular_values = start.singular_values;
   sum.start_rank_measured = NoiseRank(start.singular_values, options.rank_noise_factor, options.rank_rel_tol);
-  for (int j = 0; j < data.size(); ++j)
+  for (int j = 0; j < data.samples(); ++j)
     if (!start.inlier[j]) sum.excluded_samples.push_back(j);
-  sum.rank_samples = data.size() - static_cast<int>(sum.excluded_samples.size());
+  sum.rank_samples = data.samples() - static_cast<int>(sum.excluded_samples.size());
   std::vector<Vector3d> pts_in;
   if (sum.excluded_samples.empty()) {
     pts_in = pts;
@@ -263,7 +276,8 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   } else {
     // The rank of a configuration is decided on an even subsample of its inlier observations
     // (all of them up to rank_max_observations), spread over the whole log.
-    const std::size_t n_in = static_cast<std::size_t>(sum.rank_samples) * p;
+    std::size_t n_in = 0;
+    for (const Observation& o : obs) n_in += start.inlier[o.sample] ? 1 : 0;
     const std::size_t stride = 1 + n_in / std::max(6, options.rank_max_observations);
     StackAccumulator acc;
     std::size_t seen = 0;
@@ -281,7 +295,7 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   sum.linear_wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (!sum.excluded_samples.empty())
     sum.warnings.push_back("robust start: " + std::to_string(sum.excluded_samples.size()) + " of " +
-                           std::to_string(data.size()) + " samples left out (a point more than " +
+                           std::to_string(data.samples()) + " samples left out (a point more than " +
                            FormatSig(start.threshold_px, 3) + " px off): " + SampleList(sum.excluded_samples, data));
   if (sum.distinct_points < 6) {
     sum.status = IdentifyStatus::kNotIdentifiable;
@@ -303,6 +317,7 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   }
   {
     double ss = 0.0, ss_in = 0.0;
+    std::size_t n_in = 0;
     for (const Observation& o : obs) {
       double z;
       Vector2d xi;
@@ -311,10 +326,11 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
       if (start.inlier[o.sample]) {
         Project(theta_start, o.x, &z, &xi);
         ss_in += (xi - o.xi).squaredNorm();
+        ++n_in;
       }
     }
     sum.linear_rms_px = std::sqrt(ss / obs.size());
-    sum.start_rms_px = std::sqrt(ss_in / (static_cast<double>(sum.rank_samples) * p));
+    sum.start_rms_px = std::sqrt(ss_in / static_cast<double>(std::max<std::size_t>(1, n_in)));
   }
   // The nonlinear stage uses the observations within the start's threshold: every one on the
   // fast path, as a plain least-squares start would. A robust loss alone does not suffice: on a
@@ -373,7 +389,7 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
   norms.reserve(obs.size());
   result->residuals.reserve(obs.size());
   double ss = 0.0;
-  std::vector<int> flagged(data.size(), 0);  // outlier observations per sample
+  std::vector<int> flagged(data.samples(), 0);  // outlier observations per sample
   for (const Observation& o : obs) {
     double z;
     Vector2d xi;
@@ -382,6 +398,7 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
     ObservationResidual res;
     res.sample = o.sample;
     res.point = o.point;
+    res.t = data.t[o.sample];
     res.ru = r(0);
     res.rv = r(1);
     const std::size_t k = result->residuals.size();
@@ -403,12 +420,13 @@ void Identify(const IdentifyOptions& options, const RobotModel& robot, const Fea
     norms.push_back(r.norm());
     ss += r.squaredNorm();
   }
-  for (int j = 0; j < data.size(); ++j) {
+  for (int j = 0; j < data.samples(); ++j) {
     if (flagged[j]) sum.outlier_samples.push_back(j);
-    if (p >= 2 && flagged[j] == p) sum.pose_outlier_samples.push_back(j);
+    const int seen = data.begin[j + 1] - data.begin[j];
+    if (p >= 2 && seen >= 2 && flagged[j] == seen) sum.pose_outlier_samples.push_back(j);
   }
   for (int j : sum.pose_outlier_samples)
-    for (int i = 0; i < p; ++i) result->residuals[static_cast<std::size_t>(j) * p + i].outlier = 2;
+    for (int k = data.begin[j]; k < data.begin[j + 1]; ++k) result->residuals[k].outlier = 2;
   if (!sum.pose_outlier_samples.empty())
     sum.warnings.push_back(std::to_string(sum.pose_outlier_samples.size()) +
                            " outlier sample(s) with every point more than " + FormatSig(3.0 * options.loss_scale, 3) +

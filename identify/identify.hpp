@@ -25,6 +25,28 @@ struct IdentificationData {
   int size() const { return static_cast<int>(t.size()); }
 };
 
+/// Observations per point: sample j (one image, stamp t[j]) saw the points listed in
+/// begin[j] .. begin[j + 1] - 1: point[k] (0-based) at x[k] (base frame, m) measured at xi[k]
+/// (px). A sample may hold fewer than p points (a detector dropped some), even none.
+struct PointObservations {
+  std::vector<double> t;       ///< s
+  std::vector<int> begin{0};   ///< samples() + 1 offsets
+  std::vector<Vector3d> x;     ///< m, base frame
+  std::vector<Vector2d> xi;    ///< px
+  std::vector<int> point;      ///< 0 .. p-1
+  int samples() const { return static_cast<int>(t.size()); }
+  int size() const { return static_cast<int>(x.size()); }
+  void Add(const Vector3d& x_k, const Vector2d& xi_k, int point_k) {
+    x.push_back(x_k);
+    xi.push_back(xi_k);
+    point.push_back(point_k);
+  }
+  void EndSample(double t_j) {  ///< closes the sample of the points added since the last one
+    t.push_back(t_j);
+    begin.push_back(size());
+  }
+};
+
 enum class RobustLoss { kHuber, kCauchy, kNone };
 
 struct IdentifyOptions {
@@ -70,6 +92,7 @@ const char* ToString(IdentifyStatus s);
 /// One observation's residual after the nonlinear stage.
 struct ObservationResidual {
   int sample = 0, point = 0;
+  double t = 0.0;             ///< s, the sample's stamp
   double ru = 0.0, rv = 0.0;  ///< px, measured - predicted
   double weight = 1.0;        ///< the robust loss's rho'(s): 1 inside the quadratic zone
   /// 0: inlier; 1: |r| above 3 loss_scale; 2: so are all the points of its sample (p >= 2),
@@ -149,5 +172,11 @@ struct IdentifyResult {
 void Identify(const IdentifyOptions& options, const RobotModel& robot, const Features& features,
               const IdentificationData& data, const std::optional<Vector12d>& truth,
               IdentifyResult* result);
+
+/// The same on points already positioned in the base frame, p of them at most per sample
+/// (the robot is no longer needed: a tool-pose log, or images paired with interpolated joint
+/// angles, identify/two_stream.hpp). Rank and coplanarity count only what was seen (§8).
+void IdentifyPoints(const IdentifyOptions& options, const PointObservations& observations, int p,
+                    const std::optional<Vector12d>& truth, IdentifyResult* result);
 
 }  // namespace uvs

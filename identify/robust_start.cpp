@@ -39,15 +39,14 @@ double Median(std::vector<double>* v) {
 
 // The DLT of a few samples: JacobiSVD of the small stack (a StackAccumulator is for long ones).
 Vector12d SubsetDlt(const StartObservations& obs, const std::vector<int>& samples) {
-  const int p = obs.p;
-  const int rows = std::max(12, 2 * p * static_cast<int>(samples.size()));
+  int count = 0;
+  for (int j : samples) count += obs.begin[j + 1] - obs.begin[j];
+  const int rows = std::max(12, 2 * count);
   Eigen::Matrix<double, Eigen::Dynamic, 12> A = Eigen::Matrix<double, Eigen::Dynamic, 12>::Zero(rows, 12);
   int r = 0;
   for (int j : samples)
-    for (int i = 0; i < p; ++i, r += 2) {
-      const std::size_t k = static_cast<std::size_t>(j) * p + i;
+    for (int k = obs.begin[j]; k < obs.begin[j + 1]; ++k, r += 2)
       A.middleRows<2>(r) = ProjectionRegressor<double>(obs.x[k], obs.xi[k]);
-    }
   Eigen::JacobiSVD<Eigen::Matrix<double, Eigen::Dynamic, 12>> svd(A, Eigen::ComputeFullV);
   return svd.matrixV().col(11);
 }
@@ -63,14 +62,14 @@ struct Classification {
 // within tau.
 Classification Classify(const RobustStartSettings& st, const StartObservations& obs, const Vector12d& th,
                         const std::vector<int>& samples, std::vector<double>* buf) {
-  const int p = obs.p;
   std::vector<double>& r = *buf;
-  r.resize(samples.size() * p);
+  std::vector<std::size_t> first(samples.size() + 1, 0);  // sample a's residuals: first[a] ..
   for (std::size_t a = 0; a < samples.size(); ++a)
-    for (int i = 0; i < p; ++i) {
-      const std::size_t k = static_cast<std::size_t>(samples[a]) * p + i;
-      r[a * p + i] = ResidualNorm(th, obs.x[k], obs.xi[k], obs.s2);
-    }
+    first[a + 1] = first[a] + (obs.begin[samples[a] + 1] - obs.begin[samples[a]]);
+  r.resize(first.back());
+  for (std::size_t a = 0; a < samples.size(); ++a)
+    for (int k = obs.begin[samples[a]], m = 0; k < obs.begin[samples[a] + 1]; ++k, ++m)
+      r[first[a] + m] = ResidualNorm(th, obs.x[k], obs.xi[k], obs.s2);
   Classification c;
   c.inlier.assign(samples.size(), 0);
   std::vector<double> tmp = r;
@@ -80,7 +79,7 @@ Classification Classify(const RobustStartSettings& st, const StartObservations& 
   c.tau = std::max(st.min_threshold_px, st.noise_factor * c.sigma);
   for (std::size_t a = 0; a < samples.size(); ++a) {
     bool in = true;
-    for (int i = 0; i < p; ++i) in = in && r[a * p + i] <= c.tau;
+    for (std::size_t m = first[a]; m < first[a + 1]; ++m) in = in && r[m] <= c.tau;
     c.inlier[a] = in;
     c.count += in;
   }
@@ -90,11 +89,9 @@ Classification Classify(const RobustStartSettings& st, const StartObservations& 
 // The median squared |r| over the observations of the samples listed (the LMedS score).
 double MedianSq(const StartObservations& obs, const Vector12d& th, const std::vector<int>& samples,
                 std::vector<double>* buf) {
-  const int p = obs.p;
   buf->clear();
   for (int j : samples)
-    for (int i = 0; i < p; ++i) {
-      const std::size_t k = static_cast<std::size_t>(j) * p + i;
+    for (int k = obs.begin[j]; k < obs.begin[j + 1]; ++k) {
       const double r = ResidualNorm(th, obs.x[k], obs.xi[k], obs.s2);
       buf->push_back(r * r);
     }
@@ -118,8 +115,9 @@ void ResidualNorms(const StartObservations& obs, const Vector12d& theta_n, std::
 Vector12d InlierDlt(const StartObservations& obs, const std::vector<char>& inlier,
                     Eigen::Matrix<double, 12, 1>* singular_values) {
   StackAccumulator acc;
-  for (std::size_t k = 0; k < obs.x.size(); ++k)
-    if (inlier.empty() || inlier[k / obs.p]) acc.Add(obs.x[k], obs.xi[k]);
+  for (int j = 0; j < obs.samples(); ++j)
+    if (inlier.empty() || inlier[j])
+      for (int k = obs.begin[j]; k < obs.begin[j + 1]; ++k) acc.Add(obs.x[k], obs.xi[k]);
   Eigen::Matrix<double, 12, 12> V;
   const Eigen::Matrix<double, 12, 1> sv = acc.SingularValues(&V);
   if (singular_values) *singular_values = sv;
@@ -171,10 +169,8 @@ RobustStartResult RobustStart(const RobustStartSettings& st, const StartObservat
     int in = 0;
     for (int j : score) {
       bool ok = true;
-      for (int i = 0; i < p && ok; ++i) {
-        const std::size_t k = static_cast<std::size_t>(j) * p + i;
+      for (int k = obs.begin[j]; k < obs.begin[j + 1] && ok; ++k)
         ok = ResidualNorm(best, obs.x[k], obs.xi[k], obs.s2) <= st.min_threshold_px;
-      }
       in += ok;
     }
     const double w = std::pow(static_cast<double>(in) / score.size(), s);

@@ -21,14 +21,16 @@
 
 namespace uvs {
 
-/// Observations in Hartley-normalized coordinates, sample-major: observation k = j p + i is
-/// point i of sample j. A normalized pixel residual divided by s2 is in px.
+/// Observations in Hartley-normalized coordinates, sample-major: sample j (one image) holds
+/// observations begin[j] .. begin[j + 1] - 1, its detected points (p at most; fewer when a
+/// detector dropped some). A normalized pixel residual divided by s2 is in px.
 struct StartObservations {
   std::vector<Vector3d> x;
   std::vector<Vector2d> xi;
-  int p = 1;
+  std::vector<int> begin{0};  ///< samples() + 1 offsets into x, xi
+  int p = 1;                  ///< points per sample at most (the subset size depends on it)
   double s2 = 1.0;
-  int samples() const { return p > 0 ? static_cast<int>(x.size()) / p : 0; }
+  int samples() const { return static_cast<int>(begin.size()) - 1; }
 };
 
 struct RobustStartSettings {

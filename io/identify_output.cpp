@@ -57,7 +57,9 @@ nlohmann::json IdentificationJson(const IdentifyResult& r, const LogReadReport& 
   j["message"] = s.message;
   j["warnings"] = s.warnings;
   j["log"] = {{"rows_read", log.rows_read}, {"rows_used", log.rows_used},
-              {"rows_skipped", log.skipped.size()}, {"skipped", log.skipped}};
+              {"rows_skipped", log.skipped.size()}, {"skipped", log.skipped},
+              {"rows_without_image", log.rows_without_image}};
+  j["pixel_columns"] = log.pixel_columns;
   j["samples"] = s.samples;
   j["observations"] = s.observations;
   j["linear"] = {{"singular_values", JsonArray(s.singular_values)},
@@ -122,6 +124,36 @@ nlohmann::json IdentificationJson(const IdentifyResult& r, const LogReadReport& 
   return j;
 }
 
+nlohmann::json TwoStreamJson(const TwoStreamSummary& s,
+                             const std::vector<std::pair<std::string, StreamReadReport>>& files) {
+  auto opt = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); };
+  nlohmann::json j;
+  j["latency_s"] = opt(s.latency_s);
+  j["latency_std_s"] = opt(s.latency_std_s);
+  j["latency_estimated"] = s.latency_estimated;
+  j["rms_at_latency_px"] = s.rms_px;
+  j["rms_at_zero_px"] = opt(s.rms_at_zero_px);
+  j["images"] = s.images;
+  j["images_used"] = s.images_used;
+  j["detections"] = s.detections;
+  j["detections_missing"] = s.detections_missing;
+  j["observations_used"] = s.observations_used;
+  j["interpolation"] = ToString(s.interpolation);
+  j["max_gap_s"] = s.max_gap_s;
+  nlohmann::json list = nlohmann::json::array();
+  for (const SkippedImage& k : s.skipped) list.push_back({{"image", k.image}, {"t", k.t}, {"reason", k.reason}});
+  j["skipped"] = {{"outside_span", s.skipped_outside}, {"in_gap", s.skipped_gap},
+                  {"no_detection", s.skipped_empty}, {"images", list}};
+  if (s.latency_estimated)
+    j["latency_scan"] = {{"latency_s", s.scan_latency_s}, {"dlt_rms_px", s.scan_rms_px},
+                         {"iterations", s.latency_iterations}, {"termination", s.latency_termination}};
+  nlohmann::json f = nlohmann::json::object();
+  for (const auto& [name, rep] : files)
+    f[name] = {{"flavour", rep.flavour}, {"time_column", rep.time_column}, {"rows", rep.rows}};
+  j["files"] = f;
+  return j;
+}
+
 std::string CameraYaml(const CameraDecomposition& cam, int width, int height) {
   const Intrinsics& k = cam.K;
   std::ostringstream os;
@@ -142,19 +174,21 @@ std::string CameraYaml(const CameraDecomposition& cam, int width, int height) {
 void WriteIdentificationOutput(const std::string& dir, const IdentifyResult& r,
                                const LogReadReport& log, const std::optional<Vector12d>& truth,
                                const std::optional<OnlineEstimate>& online, int width, int height,
-                               bool force) {
+                               bool force, const nlohmann::json& extra) {
   OutputDir out(dir, "identify", force);
-  out.Write("identification.json", JsonFileText(IdentificationJson(r, log, truth, online)));
+  nlohmann::json j = IdentificationJson(r, log, truth, online);
+  j.update(extra);
+  out.Write("identification.json", JsonFileText(j));
   if (r.summary.status == IdentifyStatus::kSuccess || r.summary.status == IdentifyStatus::kNoConvergence) {
     out.Write("camera.yaml", CameraYaml(r.summary.camera, width, height));
     std::vector<std::vector<double>> rows;
     rows.reserve(r.residuals.size());
     for (const ObservationResidual& o : r.residuals)
-      rows.push_back({static_cast<double>(o.sample), static_cast<double>(o.point + 1), o.ru, o.rv,
+      rows.push_back({static_cast<double>(o.sample), o.t, static_cast<double>(o.point + 1), o.ru, o.rv,
                       std::hypot(o.ru, o.rv), o.weight, static_cast<double>(o.outlier),
                       o.excluded ? 1.0 : 0.0});
     out.Write("residuals.csv",
-              FormatCsv({"sample", "point", "ru", "rv", "norm", "weight", "outlier", "excluded"}, rows));
+              FormatCsv({"sample", "t", "point", "ru", "rv", "norm", "weight", "outlier", "excluded"}, rows));
   }
   out.Commit();
 }

@@ -1,5 +1,7 @@
 #include "io/log_io.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -25,7 +27,26 @@ std::vector<std::string> SplitCsv(const std::string& line) {
   return f;
 }
 
+bool HasColumn(const std::vector<std::string>& header, const std::string& name) {
+  return std::find(header.begin(), header.end(), name) != header.end();
+}
+
 }  // namespace
+
+void ParsePixelColumns(const std::string& text, const std::string& what, std::string* u, std::string* v) {
+  const std::size_t comma = text.find(',');
+  const auto good = [](const std::string& s) {
+    if (s.empty()) return false;
+    for (char c : s)
+      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.')) return false;
+    return true;
+  };
+  if (comma == std::string::npos || !good(text.substr(0, comma)) || !good(text.substr(comma + 1)))
+    throw InputError(what, 0, "--pixel-columns", "PREFIX_U,PREFIX_V (e.g. mu,mv or u,v)",
+                     "\"" + ShortenForMessage(text) + "\"");
+  *u = text.substr(0, comma);
+  *v = text.substr(comma + 1);
+}
 
 IdentificationData ReadIdentificationLog(const std::string& path, int n, int p,
                                          const LogReadOptions& options, LogReadReport* report) {
@@ -34,11 +55,18 @@ IdentificationData ReadIdentificationLog(const std::string& path, int n, int p,
   std::string line;
   if (!std::getline(in, line)) throw InputError(path, 1, "", "a header row t,q1..qn,u1,v1..", "an empty file");
   const std::vector<std::string> header = SplitCsv(line);
+  std::string pu = options.pixel_u, pv = options.pixel_v;
+  if (pu.empty() || pv.empty()) {
+    const bool measured = HasColumn(header, "mu1") && HasColumn(header, "mv1");
+    pu = measured ? "mu" : "u";
+    pv = measured ? "mv" : "v";
+  }
+  const bool true_pixels = pu == "u" && pv == "v";
   std::vector<std::string> want{"t"};
   for (int i = 1; i <= n; ++i) want.push_back("q" + std::to_string(i));
   for (int i = 1; i <= p; ++i) {
-    want.push_back("u" + std::to_string(i));
-    want.push_back("v" + std::to_string(i));
+    want.push_back(pu + std::to_string(i));
+    want.push_back(pv + std::to_string(i));
   }
   std::vector<int> col;
   for (const std::string& w : want) {
@@ -47,8 +75,8 @@ IdentificationData ReadIdentificationLog(const std::string& path, int n, int p,
       if (header[k] == w) c = static_cast<int>(k);
     if (c < 0) {
       std::string found = line.size() > 80 ? line.substr(0, 77) + "..." : line;
-      throw InputError(path, 1, w, "a column '" + w + "' (log: t, q1..q" + std::to_string(n) +
-                                       ", u1,v1..u" + std::to_string(p) + ",v" + std::to_string(p) + ")",
+      throw InputError(path, 1, w, "a column '" + w + "' (log: t, q1..q" + std::to_string(n) + ", " + pu +
+                                       "1," + pv + "1.." + pu + std::to_string(p) + "," + pv + std::to_string(p) + ")",
                        "header " + found);
     }
     col.push_back(c);
@@ -61,6 +89,7 @@ IdentificationData ReadIdentificationLog(const std::string& path, int n, int p,
   };
   std::vector<Row> good;
   LogReadReport rep;
+  rep.pixel_columns = pu + "," + pv;
   int lineno = 1;
   double t_last = -std::numeric_limits<double>::infinity();
   while (std::getline(in, line)) {
@@ -71,6 +100,14 @@ IdentificationData ReadIdentificationLog(const std::string& path, int n, int p,
     std::string bad, key;
     if (f.size() != header.size()) {
       bad = std::to_string(f.size()) + " fields where the header has " + std::to_string(header.size());
+    }
+    if (bad.empty() && !true_pixels) {
+      bool none = true;
+      for (std::size_t k = 1 + n; k < want.size() && none; ++k) none = f[col[k]].empty();
+      if (none) {  // no image at this row
+        ++rep.rows_without_image;
+        continue;
+      }
     }
     std::vector<double> v(want.size());
     for (std::size_t k = 0; k < want.size() && bad.empty(); ++k) {

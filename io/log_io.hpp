@@ -1,5 +1,8 @@
-// Logged experiment data (shared/spec/files.md): CSV with t, q1..qn, u1,v1..up,vp; other
-// columns are ignored, so a trajectory.csv of `uvs simulate` is a valid log.
+// Logged experiment data (shared/spec/files.md), the one-table form: CSV with t, q1..qn and
+// a pixel pair per point; other columns are ignored, so a trajectory.csv of `uvs simulate` is a
+// valid log. The pixel pair is PREFIX_U<i>,PREFIX_V<i>: u,v by default, but mu,mv (the
+// measured pixels of a sampled run) whenever the header has them (issue 14: the true u,v of a
+// noisy run would identify the camera exactly, silently).
 #pragma once
 
 #include <limits>
@@ -16,10 +19,19 @@ struct LogReadOptions {
   int max_samples = 0;         ///< 0 = all; otherwise thin evenly to at most this many
   double t_min = -std::numeric_limits<double>::infinity();  ///< s, time window
   double t_max = std::numeric_limits<double>::infinity();
+  /// Pixel column prefixes ("mu", "mv"); empty: mu,mv when the header has mu1, else u,v.
+  std::string pixel_u, pixel_v;
 };
+
+/// Parses "PREFIX_U,PREFIX_V" (--pixel-columns); throws InputError naming `what` otherwise.
+void ParsePixelColumns(const std::string& text, const std::string& what, std::string* u, std::string* v);
 
 struct LogReadReport {
   int rows_read = 0, rows_used = 0;
+  std::string pixel_columns;  ///< the prefixes read, "u,v" or "mu,mv"
+  /// Rows whose every selected pixel is empty when the pixels are not u,v (a sampled run's
+  /// rows between camera instants): no image there, skipped and counted, not an error.
+  int rows_without_image = 0;
   std::vector<std::string> skipped;  ///< "line N: reason"
 };
 

@@ -10,7 +10,8 @@ target_include_directories(test_core PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(test_core PRIVATE uvs_core ${orocos_kdl_LIBRARIES} GTest::gtest_main)
 gtest_discover_tests(test_core DISCOVERY_TIMEOUT 60)
 
-add_executable(test_io io/test_scenario.cpp io/test_log.cpp io/test_input_limits.cpp io/test_output_dir.cpp)
+add_executable(test_io io/test_scenario.cpp io/test_log.cpp io/test_stream_log.cpp io/test_input_limits.cpp
+  io/test_output_dir.cpp)
 target_link_libraries(test_io PRIVATE uvs_io GTest::gtest_main)
 target_include_directories(test_io PRIVATE ${CMAKE_SOURCE_DIR})
 gtest_discover_tests(test_io DISCOVERY_TIMEOUT 60)
@@ -20,7 +21,7 @@ target_link_libraries(test_sim PRIVATE uvs_sim uvs_verify uvs_io GTest::gtest_ma
 target_include_directories(test_sim PRIVATE ${CMAKE_SOURCE_DIR})
 gtest_discover_tests(test_sim DISCOVERY_TIMEOUT 60)
 
-add_executable(test_identify identify/test_identify.cpp)
+add_executable(test_identify identify/test_identify.cpp identify/test_two_stream.cpp)
 target_link_libraries(test_identify PRIVATE uvs_identify GTest::gtest_main)
 gtest_discover_tests(test_identify DISCOVERY_TIMEOUT 60)
 
@@ -39,7 +40,7 @@ add_executable(test_reports reports/test_report.cpp)
 target_link_libraries(test_reports PRIVATE uvs_reports uvs_io uvs_verify uvs_identify GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(test_reports DISCOVERY_TIMEOUT 60)
 
-add_executable(test_cli cli/test_cli.cpp cli/test_cli_safety.cpp cli/test_cli_limits.cpp)
+add_executable(test_cli cli/test_cli.cpp cli/test_cli_safety.cpp cli/test_cli_limits.cpp cli/test_cli_streams.cpp)
 target_compile_definitions(test_cli PRIVATE UVS_EXE="$<TARGET_FILE:uvs>"
                            UVS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_link_libraries(test_cli PRIVATE uvs_io GTest::gtest_main)

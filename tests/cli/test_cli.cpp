@@ -192,7 +192,30 @@ TEST(CliIdentify, IdentifiesTheCameraFromASimulationAndComparesOnline) {
     EXPECT_NE(yaml.find(key), std::string::npos) << key << "\n" << yaml;
   EXPECT_EQ(yaml.find("image_width"), std::string::npos);  // thesis-sim2 has no image size
   const std::string res = Slurp(dir + "/id/residuals.csv");
-  EXPECT_EQ(res.rfind("sample,point,ru,rv,norm,weight,outlier,excluded\n", 0), 0u);
+  EXPECT_EQ(res.rfind("sample,t,point,ru,rv,norm,weight,outlier,excluded\n", 0), 0u);
+}
+
+// Issue 14 item 1: a noisy sampled run is identified from its measured pixels mu, mv (said in
+// the message and in identification.json), not from the noise-free u, v beside them.
+TEST(CliIdentify, SampledRunIsIdentifiedFromTheMeasuredColumns) {
+  const std::string dir = TempDir();
+  ASSERT_EQ(Uvs("simulate --preset thesis-sim2 --set sim.duration=4 --set sim.mode=sampled --set sim.sample_period=0.04 "
+                "--set noise.pixel_sigma=0.5 -o " + dir + "/sim").code, 0);
+  const CommandResult r = Uvs("identify " + dir + "/sim/trajectory.csv --preset thesis-sim2 -o " + dir + "/id");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("(pixels mu,mv)"), std::string::npos) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(Slurp(dir + "/id/identification.json"));
+  EXPECT_EQ(j["pixel_columns"], "mu,mv");
+  // 0.5 px noise per coordinate: |r| has an rms near 0.5 sqrt(2) (11 parameters fitted).
+  EXPECT_GT(j["reprojection_px"]["rms"].get<double>(), 0.3);
+  const CommandResult t = Uvs("identify " + dir + "/sim/trajectory.csv --preset thesis-sim2 --pixel-columns u,v -o " +
+                              dir + "/id_true");
+  ASSERT_EQ(t.code, 0) << t.err;
+  const nlohmann::json jt = nlohmann::json::parse(Slurp(dir + "/id_true/identification.json"));
+  EXPECT_EQ(jt["pixel_columns"], "u,v");
+  EXPECT_LT(jt["reprojection_px"]["rms"].get<double>(), 1e-6);  // the noise-free pixels: exact
+  EXPECT_EQ(Uvs("identify " + dir + "/sim/trajectory.csv --preset thesis-sim2 --pixel-columns mu -o " + dir +
+                "/id_bad").code, 2);
 }
 
 TEST(CliIdentify, CoplanarLogExitsFour) {
@@ -381,10 +404,11 @@ TEST(CliIdentify, OneBadSampleNeitherFlipsTheRankNorWrecksTheCamera) {
   const nlohmann::json q0 = nlohmann::json::parse(Slurp(dir + "/q0/identification.json"));
   EXPECT_EQ(q0["nonlinear"]["pose_outlier_samples"], std::vector<int>{45});
   const std::string res = Slurp(dir + "/q0/residuals.csv");
-  EXPECT_EQ(res.rfind("sample,point,ru,rv,norm,weight,outlier,excluded\n", 0), 0u);
-  const std::size_t at = res.find("\n45,1,");
+  EXPECT_EQ(res.rfind("sample,t,point,ru,rv,norm,weight,outlier,excluded\n", 0), 0u);
+  const std::size_t at = res.find("\n45,");  // sample 45's first point
   ASSERT_NE(at, std::string::npos);
   const std::string row = res.substr(at + 1, res.find('\n', at + 1) - at - 1);
+  EXPECT_EQ(row.rfind("45,22.5,1,", 0), 0u) << row;  // sample, its stamp, point
   EXPECT_EQ(row.substr(row.size() - 4), ",2,1") << row;  // outlier sample, left out
 }
 

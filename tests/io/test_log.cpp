@@ -98,5 +98,45 @@ TEST(Log, SubsamplingAndWindow) {
   EXPECT_EQ(ReadIdentificationLog(WriteTemp(Good(10)), 1, 1, o, nullptr).size(), 3);  // 0.3 0.4 0.5
 }
 
+// Issue 14: a trajectory with measured pixels (mu, mv) is identified from them, not from the
+// true u, v beside them; rows between camera instants (no measurement) are counted, not errors.
+TEST(Log, MeasuredPixelColumnsAreReadWhenPresent) {
+  const std::string text =
+      "t,q1,u1,v1,mu1,mv1\n"
+      "0,0.1,300,200,301.5,198.5\n"
+      "0.1,0.2,310,210,,\n"
+      "0.2,0.3,320,220,322,219\n";
+  LogReadReport rep;
+  const IdentificationData d = ReadIdentificationLog(WriteTemp(text), 1, 1, LogReadOptions{}, &rep);
+  EXPECT_EQ(rep.pixel_columns, "mu,mv");
+  ASSERT_EQ(d.size(), 2);
+  EXPECT_EQ(rep.rows_without_image, 1);
+  EXPECT_EQ(d.pixels[0](0), 301.5);
+  EXPECT_EQ(d.pixels[1](1), 219.0);
+  LogReadOptions o;
+  ParsePixelColumns("u,v", "test", &o.pixel_u, &o.pixel_v);
+  const IdentificationData t = ReadIdentificationLog(WriteTemp(text), 1, 1, o, &rep);
+  EXPECT_EQ(rep.pixel_columns, "u,v");
+  ASSERT_EQ(t.size(), 3);
+  EXPECT_EQ(t.pixels[0](0), 300.0);
+}
+
+TEST(Log, PixelColumnsOptionIsCheckedAndNamesTheMissingColumn) {
+  std::string u, v;
+  EXPECT_THROW(ParsePixelColumns("mu", "test", &u, &v), InputError);
+  EXPECT_THROW(ParsePixelColumns("mu,", "test", &u, &v), InputError);
+  LogReadOptions o;
+  ParsePixelColumns("du,dv", "test", &o.pixel_u, &o.pixel_v);
+  try {
+    ReadIdentificationLog(WriteTemp(Good(3)), 1, 1, o, nullptr);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'du1'"), std::string::npos) << e.what();
+  }
+  // A half-measured row (one pixel of the pair empty) is an error, not "no image".
+  const std::string half = "t,q1,mu1,mv1\n0,0.1,300,\n";
+  EXPECT_THROW(ReadIdentificationLog(WriteTemp(half), 1, 1, LogReadOptions{}, nullptr), InputError);
+}
+
 }  // namespace
 }  // namespace uvs
