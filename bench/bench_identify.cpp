@@ -104,16 +104,21 @@ void BM_IdentifyTwoStream20s(benchmark::State& state) {
   o.latency_mode = uvs::LatencyMode::kEstimate;
   o.identify.num_threads = static_cast<int>(state.range(0));
   uvs::TwoStreamResult r;
-  double all = 0;
+  double all = 0, scan = 0, joint = 0;
   for (auto _ : state) {
     const uvs::JointTrack track(s.robot, s.features, js, uvs::Interpolation::kCubic);
     uvs::IdentifyTwoStream(o, track, im, theta, &r);
     all += r.summary.wall_time_s;
+    scan += r.summary.scan_wall_time_s;
+    joint += r.summary.joint_wall_time_s;
   }
   state.counters["total_ms"] = 1e3 * all / state.iterations();
+  state.counters["scan_ms"] = 1e3 * scan / state.iterations();
+  state.counters["joint_ms"] = 1e3 * joint / state.iterations();
   state.counters["latency_ms"] = r.summary.latency_s ? 1e3 * *r.summary.latency_s : std::nan("");
   state.counters["latency_std_ms"] = r.summary.latency_std_s ? 1e3 * *r.summary.latency_std_s : std::nan("");
   state.counters["rms_px"] = r.summary.rms_px;
+  state.counters["joint_iterations"] = r.summary.latency_iterations;
 }
 BENCHMARK(BM_IdentifyTwoStream20s)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(3);
 

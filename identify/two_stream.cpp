@@ -1,6 +1,8 @@
 #include "identify/two_stream.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <cstdint>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -88,15 +90,26 @@ double DltRms(const PointObservations& po, Vector12d* theta_n, HartleyNormalizat
 // as a function of theta' and the latency tau, with the exact Jacobian (header).
 class LatencyCost final : public ceres::SizedCostFunction<2, 12, 1> {
  public:
-  LatencyCost(const PointTrack* track, double t, int point, const Vector2d& xin, const HartleyNormalization* nz)
-      : track_(track), t_(t), point_(point), xin_(xin), nz_(nz), inv_s2_(1.0 / nz->s2) {}
+  /// xin: the measured pixel, normalized (nz->Pixel).
+  LatencyCost(std::uint64_t problem, const PointTrack* track, double t, int point, const Vector2d& xin,
+              const HartleyNormalization* nz)
+      : problem_(problem), track_(track), t_(t), point_(point), xin_(xin), nz_(nz), inv_s2_(1.0 / nz->s2) {}
 
   bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override {
     const double* m = params[0];
     const double s = t_ - params[1][0];
     if (track_->clock().Interval(s) < 0) return false;
+    // The points of one image are consecutive residual blocks evaluated at the same tau: one
+    // track evaluation (interpolation, kinematics) serves them all. Per thread: Ceres may
+    // evaluate blocks in parallel.
     thread_local std::vector<Vector3d> x, dx;
-    track_->Evaluate(s, &x, &dx);
+    thread_local std::uint64_t cached_problem = 0;
+    thread_local double cached_s = std::numeric_limits<double>::quiet_NaN();
+    if (cached_problem != problem_ || cached_s != s) {
+      track_->Evaluate(s, &x, &dx);
+      cached_problem = problem_;
+      cached_s = s;
+    }
     const Vector3d xn = nz_->Point(x[point_]);
     const Vector3d dxn = nz_->T3.topLeftCorner<3, 3>() * dx[point_];
     const Eigen::Vector4d xb = xn.homogeneous();
@@ -131,6 +144,7 @@ class LatencyCost final : public ceres::SizedCostFunction<2, 12, 1> {
   }
 
  private:
+  std::uint64_t problem_;  // unique per problem: the cache key (a track's address may be reused)
   const PointTrack* track_;
   double t_;
   int point_;
@@ -149,6 +163,7 @@ struct LatencyEstimate {
 // The coarse scan, then the joint (theta', tau) problem and tau's covariance.
 LatencyEstimate EstimateLatency(const TwoStreamOptions& o, const PointTrack& track, const ImageStream& im,
                                 double max_gap, TwoStreamSummary* sum) {
+  const auto wall0 = std::chrono::steady_clock::now();
   LatencyEstimate e;
   const double A = o.latency_min_s, B = o.latency_max_s;
   const std::vector<int> images = UsableImages(track, im, A, B, max_gap);
@@ -156,11 +171,15 @@ LatencyEstimate EstimateLatency(const TwoStreamOptions& o, const PointTrack& tra
     e.why = "fewer than 2 images can be paired at every latency of the range";
     return e;
   }
+  // The scan locates the basin only (the joint solve refines): an even subsample of the images.
+  std::vector<int> scan_images;
+  const std::size_t stride = 1 + images.size() / static_cast<std::size_t>(o.latency_scan_images);
+  for (std::size_t k = 0; k < images.size(); k += stride) scan_images.push_back(images[k]);
   int best = 0;
   for (int m = 0; m < o.latency_scan_steps; ++m) {
-    const double tau = o.latency_scan_steps == 1 ? A : A + (B - A) * m / (o.latency_scan_steps - 1);
+    const double tau = A + (B - A) * m / (o.latency_scan_steps - 1);
     sum->scan_latency_s.push_back(tau);
-    sum->scan_rms_px.push_back(DltRms(Pair(track, im, images, tau), nullptr, nullptr));
+    sum->scan_rms_px.push_back(DltRms(Pair(track, im, scan_images, tau), nullptr, nullptr));
     if (sum->scan_rms_px[m] < sum->scan_rms_px[best]) best = m;
   }
   const auto [lo, hi] = std::minmax_element(sum->scan_rms_px.begin(), sum->scan_rms_px.end());
@@ -168,12 +187,15 @@ LatencyEstimate EstimateLatency(const TwoStreamOptions& o, const PointTrack& tra
     e.why = "the reprojection error does not change with the latency";
     return e;
   }
+  sum->scan_wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   double tau = sum->scan_latency_s[best];
   const PointObservations po = Pair(track, im, images, tau);
   Vector12d theta_n;
   HartleyNormalization nz;
   DltRms(po, &theta_n, &nz);
 
+  static std::atomic<std::uint64_t> problems{0};
+  const std::uint64_t id = ++problems;
   double params[12];
   for (int k = 0; k < 12; ++k) params[k] = theta_n(k);
   std::unique_ptr<ceres::LossFunction> loss;
@@ -185,7 +207,7 @@ LatencyEstimate EstimateLatency(const TwoStreamOptions& o, const PointTrack& tra
   ceres::Problem problem(popt);
   for (int j = 0; j < po.samples(); ++j)
     for (int k = po.begin[j]; k < po.begin[j + 1]; ++k)
-      problem.AddResidualBlock(new LatencyCost(&track, po.t[j], po.point[k], po.xi[k], &nz), loss.get(), params, &tau);
+      problem.AddResidualBlock(new LatencyCost(id, &track, po.t[j], po.point[k], nz.Pixel(po.xi[k]), &nz), loss.get(), params, &tau);
   problem.SetManifold(params, new ceres::SphereManifold<12>());
   problem.SetParameterLowerBound(&tau, 0, A);
   problem.SetParameterUpperBound(&tau, 0, B);
@@ -199,6 +221,8 @@ LatencyEstimate EstimateLatency(const TwoStreamOptions& o, const PointTrack& tra
   sopt.logging_type = ceres::SILENT;
   ceres::Solver::Summary cs;
   ceres::Solve(sopt, &problem, &cs);
+  sum->joint_wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count() -
+                           sum->scan_wall_time_s;
   e.iterations = static_cast<int>(cs.iterations.size());
   e.termination = ceres::TerminationTypeToString(cs.termination_type);
   if (!cs.IsSolutionUsable()) {
@@ -281,6 +305,7 @@ bool TwoStreamOptions::IsValid(std::string* why) const {
   if (!(std::isfinite(latency_min_s) && std::isfinite(latency_max_s) && latency_max_s > latency_min_s))
     return fail("the latency range must be finite with latency_max_s > latency_min_s");
   if (latency_scan_steps < 2) return fail("latency_scan_steps must be >= 2");
+  if (latency_scan_images < 12) return fail("latency_scan_images must be >= 12");
   if (!(latency_flat_fraction > 0.0)) return fail("latency_flat_fraction must be > 0");
   if (!(max_gap_s >= 0.0) || !std::isfinite(max_gap_s)) return fail("max_gap_s must be >= 0 (0: 5 x the median period)");
   return true;

@@ -14,7 +14,7 @@
 //   d r_k / d tau = -(d pi / d x) dx_i/ds (s = t_k - tau), dx_i/ds = J_i(q) dq/ds (joints) or
 //   v + w x (R r_i) (poses), from the interpolant's own derivative,
 // started from a coarse scan over [A, B] (the DLT's reprojection RMS at each tau, on the images
-// usable over the whole range so every tau sees the same data). std dev of tau from
+// usable over the whole range, evenly subsampled, so every tau sees the same data). std dev of tau from
 // ceres::Covariance of the joint problem times s^2 = 2 cost / (2N - 12). A flat cost in tau
 // (robot not moving: dx/ds = 0) leaves the covariance rank deficient or tau's std dev beyond
 // flat_fraction (B - A): the latency is not identifiable, theta is identified at latency 0.
@@ -95,7 +95,11 @@ struct TwoStreamOptions {
   LatencyMode latency_mode = LatencyMode::kFixed;
   double latency_s = 0.0;                         ///< kFixed: s, the image shows the robot at t - latency
   double latency_min_s = 0.0, latency_max_s = 0.3;  ///< kEstimate: the range searched, s
-  int latency_scan_steps = 61;                    ///< coarse scan points over the range
+  /// The coarse scan: this many latencies evenly over the range (10 ms apart by default: the
+  /// basin of the cost in tau is about a quarter of the motion's period wide), each scored on
+  /// at most latency_scan_images images spread over the log.
+  int latency_scan_steps = 31;
+  int latency_scan_images = 200;
   double latency_flat_fraction = 0.1;             ///< not identifiable: std dev above this fraction of the range
   double max_gap_s = 0.0;                         ///< s; 0: 5 x the track's median period
   bool IsValid(std::string* why) const;
@@ -129,7 +133,9 @@ struct TwoStreamSummary {
   std::string latency_termination;
   std::vector<std::string> warnings;
   std::string message;  ///< what was paired and how
-  double wall_time_s = 0.0;
+  double scan_wall_time_s = 0.0;   ///< the coarse latency scan
+  double joint_wall_time_s = 0.0;  ///< the joint (theta, tau) solve
+  double wall_time_s = 0.0;        ///< everything, the final identifications included
   std::string BriefReport() const;
 };
 
