@@ -9,7 +9,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "core/features.hpp"
 #include "io/csv_io.hpp"
+#include "io/scenario_io.hpp"
 #include "tests/common/files.hpp"
 #include "tests/common/uvs_command.hpp"
 
@@ -40,6 +42,8 @@ std::string MakeLogs() {
     std::string jros = "%time,field.header.seq,field.header.stamp,field.header.frame_id,field.name0,field.name1,"
                        "field.name2,field.position0,field.position1,field.position2\n";
     std::string pros = "%time,field.header.stamp,u1,v1,u2,v2,u3,v3\n";
+    std::string poses = "t,x,y,z,qx,qy,qz,qw\n", late = "t,u1,v1,u2,v2,u3,v3\n";
+    const uvs::Scenario sc = uvs::LoadScenarioPreset("thesis-sim2");
     for (std::size_t r = 0; r < t.rows.size(); ++r) {
       const auto& row = t.rows[r];
       const double tt = row[ct];
@@ -48,6 +52,15 @@ std::string MakeLogs() {
       std::string q;
       for (int i = 1; i <= 3; ++i) q += "," + Num(row[t.Column("q" + std::to_string(i))]);
       joints += Num(tr) + q + "\n";
+      {  // the tool pose by the preset's own kinematics
+        uvs::VectorNd qv(3);
+        for (int i = 0; i < 3; ++i) qv(i) = row[t.Column("q" + std::to_string(i + 1))];
+        uvs::RobotData<double> rd;
+        uvs::ComputeKinematics(sc.robot, qv, &rd);
+        const Eigen::Quaterniond o(rd.R_E);
+        poses += Num(tr) + "," + Num(rd.p_E(0)) + "," + Num(rd.p_E(1)) + "," + Num(rd.p_E(2)) + "," + Num(o.x()) +
+                 "," + Num(o.y()) + "," + Num(o.z()) + "," + Num(o.w()) + "\n";
+      }
       jros += ns + "," + std::to_string(r) + "," + ns + ",,j3,j2,j1," + Num(row[t.Column("q3")]) + "," +
               Num(row[t.Column("q2")]) + "," + Num(row[t.Column("q1")]) + "\n";
       if (r % 4 != 2) continue;
@@ -57,12 +70,15 @@ std::string MakeLogs() {
         px += drop ? ",," : "," + Num(row[t.Column("u" + std::to_string(i))]) + "," + Num(row[t.Column("v" + std::to_string(i))]);
       }
       pixels += Num(tr) + px + "\n";
+      late += Num(tr + 0.05) + px + "\n";  // stamped 50 ms after the pose it shows
       pros += ns + "," + ns + px + "\n";
     }
     WriteFile(d + "/joints.csv", joints);
     WriteFile(d + "/joints_ros.csv", jros);
     WriteFile(d + "/pixels.csv", pixels);
     WriteFile(d + "/pixels_ros.csv", pros);
+    WriteFile(d + "/poses.csv", poses);
+    WriteFile(d + "/pixels_late.csv", late);
     return d;
   }();
   return dir;
@@ -108,6 +124,31 @@ TEST(CliStreams, RosExportsReadToTheSameCamera) {
                                     "/pixels_ros.csv --joint-names j1,j2,j4 --preset thesis-sim2 -o " + d + "/id_x");
   EXPECT_EQ(missing.code, 2);
   EXPECT_NE(missing.err.find("joints_ros.csv:2: key 'field.name*'"), std::string::npos) << missing.err;
+}
+
+TEST(CliStreams, PosesAndAnEstimatedLatency) {
+  const std::string d = MakeLogs();
+  const CommandResult j = Uvs("identify --joints " + d + "/joints.csv --pixels " + d +
+                              "/pixels.csv --preset thesis-sim2 -o " + d + "/id_j");
+  const CommandResult p = Uvs("identify --poses " + d + "/poses.csv --pixels " + d +
+                              "/pixels.csv --preset thesis-sim2 -o " + d + "/id_p");
+  ASSERT_EQ(j.code, 0) << j.err;
+  ASSERT_EQ(p.code, 0) << p.err;
+  const nlohmann::json a = nlohmann::json::parse(Slurp(d + "/id_j/identification.json"));
+  const nlohmann::json b = nlohmann::json::parse(Slurp(d + "/id_p/identification.json"));
+  EXPECT_EQ(b["files"]["poses"]["time_column"], "t");
+  // Images on pose rows, noise-free: the same camera (quaternions written to 17 digits).
+  for (int k = 0; k < 12; ++k) EXPECT_NEAR(a["theta"][k].get<double>(), b["theta"][k].get<double>(), 1e-9) << k;
+  // Images stamped 50 ms late: --latency auto finds it (images on joint rows at that latency).
+  const CommandResult l = Uvs("identify --joints " + d + "/joints.csv --pixels " + d +
+                              "/pixels_late.csv --latency auto --preset thesis-sim2 -o " + d + "/id_l");
+  ASSERT_EQ(l.code, 0) << l.err;
+  const nlohmann::json c = nlohmann::json::parse(Slurp(d + "/id_l/identification.json"));
+  ASSERT_FALSE(c["latency_s"].is_null()) << c["warnings"];
+  EXPECT_NEAR(c["latency_s"].get<double>(), 0.05, 1e-4);
+  EXPECT_FALSE(c["latency_std_s"].is_null());
+  EXPECT_GT(c["rms_at_zero_px"].get<double>(), 100.0 * c["rms_at_latency_px"].get<double>());
+  EXPECT_NE(l.out.find("latency 50"), std::string::npos) << l.out;
 }
 
 TEST(CliStreams, BadLogsExitTwoWithFileLineAndColumn) {
