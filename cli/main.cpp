@@ -241,6 +241,12 @@ int RunIdentifyTwoStream(const IdentifyArgs& a) {
   if (a.pixels.empty()) throw uvs::InputError("uvs identify", 0, "--pixels", "a PIXELS.csv beside --joints or --poses", "none");
   if (a.joints.empty() == a.poses.empty())
     throw uvs::InputError("uvs identify", 0, "--joints", "one of --joints and --poses", a.joints.empty() ? "neither" : "both");
+  {  // the one-table form's row options: refused rather than silently ignored
+    const char* flag = a.read.skip_bad_rows ? "--skip-bad-rows" : a.read.every != 1 ? "--every"
+                       : a.read.max_samples != 0 ? "--max-samples" : std::isfinite(a.read.t_min) ? "--t-min"
+                       : std::isfinite(a.read.t_max) ? "--t-max" : nullptr;
+    if (flag) throw uvs::InputError("uvs identify", 0, flag, "an option of the one-table form (LOG.csv)", "--pixels");
+  }
   const std::string track_file = a.joints.empty() ? a.poses : a.joints;
   CheckOutput(a.out, a.force, {a.compare, std::filesystem::path(a.pixels).parent_path().string(),
                                std::filesystem::path(track_file).parent_path().string()});

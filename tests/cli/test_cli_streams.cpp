@@ -176,7 +176,12 @@ TEST(CliStreams, BadLogsExitTwoWithFileLineAndColumn) {
   EXPECT_EQ(Uvs("identify --joints " + d + "/joints.csv --preset thesis-sim2 -o " + d + "/id_nopix").code, 2);
   EXPECT_EQ(Uvs("identify --joints " + d + "/joints.csv --pixels " + d + "/pixels.csv --latency soon "
                 "--preset thesis-sim2 -o " + d + "/id_lat").code, 2);
-  for (const char* out : {"/id_late", "/id_half", "/id_back", "/id_quat", "/id_nopix", "/id_lat"})
+  // The one-table form's row options are refused, not ignored.
+  const CommandResult every = Uvs("identify --joints " + d + "/joints.csv --pixels " + d + "/pixels.csv --every 2 "
+                                  "--preset thesis-sim2 -o " + d + "/id_every");
+  EXPECT_EQ(every.code, 2);
+  EXPECT_NE(every.err.find("key '--every'"), std::string::npos) << every.err;
+  for (const char* out : {"/id_late", "/id_half", "/id_back", "/id_quat", "/id_nopix", "/id_lat", "/id_every"})
     EXPECT_FALSE(std::ifstream(d + out + "/identification.json").good()) << out;
 }
 
