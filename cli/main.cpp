@@ -566,7 +566,8 @@ int main(int argc, char** argv) {
   IdentifyArgs id;
   id.options.num_threads = std::max(1u, std::thread::hardware_concurrency());
   CLI::App* identify = app.add_subcommand(
-      "identify", "identify theta up to scale from a log (t, q1..qn, u1,v1..): linear SVD, then Ceres");
+      "identify", "identify theta up to scale from a log (t, q1..qn, u1,v1..) or from --joints/--poses and --pixels "
+                  "streams (latency, interpolation): linear SVD, then Ceres");
   identify->add_option("log", id.log, "CSV log t,q1..qn,u1,v1.. (a trajectory.csv of uvs simulate is one)");
   identify->add_option("--joints", id.joints, "two-stream form: joint log (t,q1..qn or a ROS /joint_states export)");
   identify->add_option("--poses", id.poses, "two-stream form: tool-pose log t,x,y,z,qx,qy,qz,qw instead of --joints");
