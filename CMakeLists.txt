@@ -102,7 +102,7 @@ else()
 endif()
 
 # ---- reports: pages and figures from what the others wrote
-add_library(uvs_reports reports/report.cpp)
+add_library(uvs_reports reports/report.cpp reports/report_figures.cpp)
 target_link_libraries(uvs_reports PUBLIC uvs_io PRIVATE nlohmann_json::nlohmann_json)
 
 # ---- cli: the uvs executable

@@ -1,5 +1,6 @@
 #include "io/tune_io.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <climits>
 #include <cmath>
@@ -170,7 +171,18 @@ nlohmann::json TuneJson(const TuneResult& r, const std::vector<Scenario>& scenar
   j["warnings"] = s.warnings;
   j["wall_time_s"] = s.wall_time_s;
   j["seed"] = s.seed;
-  j["horizon_s"] = o.horizon;
+  // The horizon each evaluation simulated: --horizon, or else each scenario's duration (one
+  // number when they agree), never the option's 0 that means "not given".
+  if (o.horizon > 0) {
+    j["horizon_s"] = o.horizon;
+    j["horizon_from"] = "horizon option";
+  } else {
+    nlohmann::json d = nlohmann::json::array();
+    for (const Scenario& sc : scenarios) d.push_back(sc.sim.duration);
+    const bool same = std::all_of(d.begin(), d.end(), [&](const nlohmann::json& v) { return v == d.front(); });
+    j["horizon_s"] = same && !d.empty() ? d.front() : d;
+    j["horizon_from"] = "sim.duration of the scenario";
+  }
   j["options"] = TuneOptionsJson(o);
   j["torque_limit"] = o.torque_limit;
   j["velocity_limit"] = o.velocity_limit;

@@ -14,10 +14,11 @@
 #include "io/errors.hpp"
 #include "io/output_dir.hpp"
 #include "io/scenario_io.hpp"
+#include "reports/report_run.hpp"
 
 namespace uvs {
 namespace fs = std::filesystem;
-namespace {
+namespace report_detail {
 
 std::string Slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -25,6 +26,23 @@ std::string Slurp(const std::string& path) {
   ss << in.rdbuf();
   return ss.str();
 }
+
+const nlohmann::json& At(const nlohmann::json& j, const char* key) {
+  static const nlohmann::json null;
+  if (!j.is_object()) return null;
+  const auto it = j.find(key);
+  return it == j.end() ? null : *it;
+}
+std::string Text(const nlohmann::json& j, const char* key) {
+  const nlohmann::json& v = At(j, key);
+  return v.is_string() ? v.get<std::string>() : "";
+}
+const nlohmann::json& Items(const nlohmann::json& j) {
+  static const nlohmann::json empty = nlohmann::json::array();
+  return j.is_array() ? j : empty;
+}
+
+namespace {
 
 nlohmann::json ReadJson(const std::string& path) {
   nlohmann::json j;
@@ -37,53 +55,7 @@ nlohmann::json ReadJson(const std::string& path) {
   return j;
 }
 
-// The files read here may have been edited by hand: a missing key, or a value of another type
-// than uvs writes, reads as null (shown as "—") or "", never as a const operator[] on a missing
-// key (undefined behaviour) or a type_error.
-const nlohmann::json& At(const nlohmann::json& j, const char* key) {
-  static const nlohmann::json null;
-  if (!j.is_object()) return null;
-  const auto it = j.find(key);
-  return it == j.end() ? null : *it;
-}
-template <class... Keys>
-const nlohmann::json& At(const nlohmann::json& j, const char* key, Keys... rest) {
-  return At(At(j, key), rest...);
-}
-std::string Text(const nlohmann::json& j, const char* key) {
-  const nlohmann::json& v = At(j, key);
-  return v.is_string() ? v.get<std::string>() : "";
-}
-// The elements of an array; nothing for anything else (a number would iterate as itself).
-const nlohmann::json& Items(const nlohmann::json& j) {
-  static const nlohmann::json empty = nlohmann::json::array();
-  return j.is_array() ? j : empty;
-}
-
-std::string Num(const nlohmann::json& v, int prec = 6) {
-  if (!v.is_number()) return v.is_null() ? "—" : HtmlEscape(v.dump());
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*g", prec, v.get<double>());
-  return buf;
-}
-
-// A number, or a (nested) array of numbers as "[a, b]" / "[[a, b], [c, d]]".
-std::string JsonText(const nlohmann::json& v) {
-  if (!v.is_array()) return Num(v);
-  std::string s;
-  for (const auto& e : v) s += (s.empty() ? "" : ", ") + JsonText(e);
-  return "[" + s + "]";
-}
-
-// One output folder, as its files say.
-struct Run {
-  std::string dir, label;
-  bool has_sim = false;
-  nlohmann::json summary, verify, identification, tune;
-  CsvTable trajectory, timeseries, residuals, evaluations;
-  bool has_scenario = false;
-  Scenario scenario;
-};
+}  // namespace
 
 Run LoadRun(const std::string& dir) {
   Run r;
@@ -113,55 +85,24 @@ Run LoadRun(const std::string& dir) {
   return r;
 }
 
-// A figure: data files and a gnuplot script, rendered to SVG.
-struct Figure {
-  std::string name, title;
-  std::string script;  // after the terminal and output lines
-};
+}  // namespace report_detail
 
-// A gnuplot single-quoted string: no escapes are processed there; a quote is doubled.
-std::string GnuplotString(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) {
-    if (c == '\'') out += '\'';
-    out += c;
-  }
-  return out + "'";
+namespace {
+using namespace report_detail;
+
+std::string Num(const nlohmann::json& v, int prec = 6) {
+  if (!v.is_number()) return v.is_null() ? "—" : HtmlEscape(v.dump());
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", prec, v.get<double>());
+  return buf;
 }
 
-// Writes columns of a table (by name) to a .dat file; NaN as "NaN" (gnuplot skips it).
-bool WriteDat(const std::string& path, const CsvTable& t, const std::vector<std::string>& cols,
-              const std::vector<std::function<double(const std::vector<double>&)>>& extra = {}) {
-  std::vector<int> idx;
-  for (const std::string& c : cols) {
-    const int k = t.Column(c);
-    if (k < 0) return false;
-    idx.push_back(k);
-  }
-  std::ofstream out(path);
-  out << "#";
-  for (const std::string& c : cols) out << " " << c;
-  out << "\n";
-  char buf[40];
-  for (const std::vector<double>& row : t.rows) {
-    for (std::size_t i = 0; i < idx.size(); ++i) {
-      const double v = idx[i] < static_cast<int>(row.size()) ? row[idx[i]] : NAN;
-      std::snprintf(buf, sizeof buf, "%.10g", v);
-      out << (i ? " " : "") << (std::isnan(v) ? "NaN" : buf);
-    }
-    for (const auto& f : extra) {
-      const double v = f(row);
-      std::snprintf(buf, sizeof buf, "%.10g", v);
-      out << " " << (std::isnan(v) ? "NaN" : buf);
-    }
-    out << "\n";
-  }
-  return true;
-}
-
-std::string Palette(int k) {
-  static const char* c[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"};
-  return c[k % 8];
+// A number, or a (nested) array of numbers as "[a, b]" / "[[a, b], [c, d]]".
+std::string JsonText(const nlohmann::json& v) {
+  if (!v.is_array()) return Num(v);
+  std::string s;
+  for (const auto& e : v) s += (s.empty() ? "" : ", ") + JsonText(e);
+  return "[" + s + "]";
 }
 
 }  // namespace
@@ -235,183 +176,17 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
         summary->warnings.push_back(r.label + ": tuning — " + (w.is_string() ? w.get<std::string>() : w.dump()));
   }
 
-  // ---- Figures from the trajectories (runs overlaid).
-  auto sim_runs = [&] {
-    std::vector<const Run*> v;
-    for (const Run& r : runs)
-      if (!r.trajectory.rows.empty() && r.has_scenario) v.push_back(&r);
-    return v;
-  }();
-  auto dat = [&](const std::string& fig, int k) { return fig + "_" + std::to_string(k) + ".dat"; };
-  if (!sim_runs.empty()) {
-    Figure vel{"joint_velocities", "Joint velocities", ""}, err{"image_errors", "Image errors", ""},
-        par{"parameter_errors", "Errors of the estimated camera parameters", ""},
-        path{"image_paths", "Feature paths on the image plane", ""},
-        lyap{"lyapunov", "Lyapunov function and its decrease", ""}, tq{"torques", "Joint torques", ""};
-    std::string pv, pe, pp, pl, pt, pa;
-    int color = 0;
-    double width = 0, height = 0;
-    for (std::size_t k = 0; k < sim_runs.size(); ++k) {
-      const Run& r = *sim_runs[k];
-      const Scenario& s = r.scenario;
-      const int n = s.robot.n(), p = s.features.p();
-      const std::string lab = GnuplotString(r.label);
-      std::vector<std::string> cols{"t"};
-      for (int j = 1; j <= n; ++j) cols.push_back("dq" + std::to_string(j));
-      WriteDat(fig_dir + "/" + dat(vel.name, k), r.trajectory, cols);
-      for (int j = 1; j <= n; ++j)
-        pv += std::string(pv.empty() ? "" : ", ") + "'" + dat(vel.name, k) + "' using 1:" + std::to_string(j + 1) +
-              " with lines lc rgb '" + Palette(color + j - 1) + "' dt " + std::to_string(k + 1) + " title " +
-              GnuplotString(r.label + " dq" + std::to_string(j));
-      cols = {"t"};
-      for (int i = 1; i <= p; ++i) {
-        cols.push_back("eu" + std::to_string(i));
-        cols.push_back("ev" + std::to_string(i));
-      }
-      WriteDat(fig_dir + "/" + dat(err.name, k), r.trajectory, cols);
-      for (int c = 0; c < 2 * p; ++c)
-        pe += std::string(pe.empty() ? "" : ", ") + "'" + dat(err.name, k) + "' using 1:" + std::to_string(c + 2) +
-              " with lines lc rgb '" + Palette(c) + "' dt " + std::to_string(k + 1) + " title " +
-              GnuplotString(r.label + " " + cols[c + 1]);
-      // Estimated minus true intrinsics (the decomposition columns), and the angle in degrees.
-      const Intrinsics K = s.camera.K;
-      const double truth[] = {K.au, K.av, K.u0, K.v0};
-      const char* names[] = {"au_hat", "av_hat", "u0_hat", "v0_hat"};
-      std::vector<std::function<double(const std::vector<double>&)>> extra;
-      for (int c = 0; c < 4; ++c) {
-        const int col = r.trajectory.Column(names[c]);
-        const double tv = truth[c];
-        extra.push_back([col, tv](const std::vector<double>& row) { return col >= 0 ? row[col] - tv : NAN; });
-      }
-      const int ca = r.trajectory.Column("theta_angle");
-      extra.push_back([ca](const std::vector<double>& row) { return ca >= 0 ? row[ca] * 180 / M_PI : NAN; });
-      WriteDat(fig_dir + "/" + dat(par.name, k), r.trajectory, {"t"}, extra);
-      const char* pn[] = {"au_hat - au", "av_hat - av", "u0_hat - u0", "v0_hat - v0"};
-      for (int c = 0; c < 4; ++c)
-        pp += std::string(pp.empty() ? "" : ", ") + "'" + dat(par.name, k) + "' using 1:" + std::to_string(c + 2) +
-              " with lines lc rgb '" + Palette(c) + "' dt " + std::to_string(k + 1) + " title " +
-              GnuplotString(r.label + " " + pn[c]);
-      pp += ", '" + dat(par.name, k) + "' using 1:6 axes x1y2 with lines lw 2 lc rgb '#000000' dt " +
-            std::to_string(k + 1) + " title " + GnuplotString(r.label + " angle(theta-hat, theta) [deg]");
-      // Paths: u, v of each feature; start and desired marked.
-      cols.clear();
-      for (int i = 1; i <= p; ++i) {
-        cols.push_back("u" + std::to_string(i));
-        cols.push_back("v" + std::to_string(i));
-      }
-      WriteDat(fig_dir + "/" + dat(path.name, k), r.trajectory, cols);
-      {
-        std::ofstream m(fig_dir + "/" + path.name + "_marks_" + std::to_string(k) + ".dat");
-        const std::vector<double>& first = r.trajectory.rows.front();
-        // A column the file lacks (found by fuzz/fuzz_trajectory: it was read at index -1) or
-        // a short row: no mark for that point.
-        const auto at = [&](const std::string& c) {
-          const int k = r.trajectory.Column(c);
-          return k >= 0 && k < static_cast<int>(first.size()) ? first[k] : NAN;
-        };
-        for (int i = 1; i <= p; ++i) {
-          const std::string s = std::to_string(i);
-          const double u = at("u" + s), v = at("v" + s), du = at("eu" + s), dv = at("ev" + s);
-          if (std::isnan(u) || std::isnan(v) || std::isnan(du) || std::isnan(dv)) continue;
-          m << u << " " << v << " " << u - du << " " << v - dv << "\n";  // start, desired
-        }
-      }
-      for (int i = 0; i < p; ++i)
-        pa += std::string(pa.empty() ? "" : ", ") + "'" + dat(path.name, k) + "' using " + std::to_string(2 * i + 1) +
-              ":" + std::to_string(2 * i + 2) + " with lines lc rgb '" + Palette(i) + "' dt " + std::to_string(k + 1) +
-              " title " + GnuplotString(r.label + " point " + std::to_string(i + 1));
-      pa += ", '" + path.name + "_marks_" + std::to_string(k) + ".dat' using 1:2 with points pt 7 ps 1 lc rgb '#000000' title " +
-            GnuplotString(k == 0 ? "start" : "") + ", '" + path.name + "_marks_" + std::to_string(k) +
-            ".dat' using 3:4 with points pt 6 ps 1.5 lw 2 lc rgb '#d62728' title " + GnuplotString(k == 0 ? "desired" : "");
-      if (s.camera.has_image_size) {
-        width = std::max<double>(width, s.camera.width);
-        height = std::max<double>(height, s.camera.height);
-      }
-      // V and -Vdot on a log scale.
-      WriteDat(fig_dir + "/" + dat(lyap.name, k), r.trajectory, {"t", "V", "Vdot_expected"});
-      pl += std::string(pl.empty() ? "" : ", ") + "'" + dat(lyap.name, k) + "' using 1:2 with lines lw 2 lc rgb '" +
-            Palette(2 * k) + "' title " + GnuplotString(r.label + " V") + ", '" + dat(lyap.name, k) +
-            "' using 1:(-$3) with lines lc rgb '" + Palette(2 * k + 1) + "' title " + GnuplotString(r.label + " -Vdot");
-      cols = {"t"};
-      for (int j = 1; j <= n; ++j) cols.push_back("tau" + std::to_string(j));
-      WriteDat(fig_dir + "/" + dat(tq.name, k), r.trajectory, cols);
-      for (int j = 1; j <= n; ++j)
-        pt += std::string(pt.empty() ? "" : ", ") + "'" + dat(tq.name, k) + "' using 1:" + std::to_string(j + 1) +
-              " with lines lc rgb '" + Palette(j - 1) + "' dt " + std::to_string(k + 1) + " title " +
-              GnuplotString(r.label + " tau" + std::to_string(j));
-      color += n;
-    }
-    // Torque limits, where a tuning run in the same report set them.
-    for (const Run& r : runs)
-      if (!r.tune.is_null())
-        for (const auto& lim : Items(At(r.tune, "torque_limit"))) {
-          if (!lim.is_number()) continue;
-          const double L = lim.get<double>();
-          pt += ", " + std::to_string(L) + " with lines lc rgb '#7f7f7f' dt 4 title 'limit', " + std::to_string(-L) +
-                " with lines lc rgb '#7f7f7f' dt 4 notitle";
-        }
-    vel.script = "set xlabel 't [s]'\nset ylabel 'qdot [rad/s]'\nplot " + pv + "\n";
-    err.script = "set xlabel 't [s]'\nset ylabel 'xi - xi_d [px]'\nplot " + pe + "\n";
-    par.script = "set xlabel 't [s]'\nset ylabel 'estimated - true [px]'\nset y2label 'angle [deg]'\nset y2tics\n"
-                 "set ytics nomirror\nplot " + pp + "\n";
-    std::string border;
-    if (width > 0)
-      border = "set object 1 rect from 0,0 to " + std::to_string(width) + "," + std::to_string(height) +
-               " fs empty border lc rgb '#000000' lw 2\nset xrange [-0.05*" + std::to_string(width) + ":1.05*" +
-               std::to_string(width) + "]\nset yrange [1.05*" + std::to_string(height) + ":-0.05*" +
-               std::to_string(height) + "]\n";
-    else
-      border = "set yrange [*:*] reverse\n";
-    path.script = "set xlabel 'u [px]'\nset ylabel 'v [px]'\nset size ratio -1\n" + border + "plot " + pa + "\n";
-    lyap.script = "set xlabel 't [s]'\nset logscale y\nset format y '%.0e'\nplot " + pl + "\n";
-    tq.script = "set xlabel 't [s]'\nset ylabel 'tau [N m]'\nplot " + pt + "\n";
-    for (Figure* f : {&vel, &err, &par, &path, &lyap, &tq}) figures.push_back(*f);
-  }
-  // Ranks and sigma ratios (verify's timeseries.csv).
-  {
-    std::string pr;
-    for (std::size_t k = 0; k < runs.size(); ++k) {
-      const Run& r = runs[k];
-      if (r.timeseries.rows.empty()) continue;
-      WriteDat(fig_dir + "/" + dat("ranks", k), r.timeseries,
-               {"t", "psi_sigma_ratio", "L_sigma_ratio", "sigma_ratio_Y", "Mbar_sigma_ratio"});
-      const char* names[] = {"sigma2/sigma1 of psi", "sigma_n/sigma_1 of L-hat", "sigma11/sigma1 of Y", "sigma_min/sigma_max of M-bar-hat"};
-      for (int c = 0; c < 4; ++c)
-        pr += std::string(pr.empty() ? "" : ", ") + "'" + dat("ranks", k) + "' using 1:" + std::to_string(c + 2) +
-              " with lines lc rgb '" + Palette(c) + "' dt " + std::to_string(k + 1) + " title " +
-              GnuplotString(r.label + " " + names[c]);
-    }
-    if (!pr.empty())
-      figures.push_back({"ranks", "Rank conditions over time (singular value ratios)",
-                         "set xlabel 't [s]'\nset logscale y\nset format y '%.0e'\nplot " + pr + "\n"});
-  }
-  // Identification residuals; tuning objective.
-  for (std::size_t k = 0; k < runs.size(); ++k) {
-    const Run& r = runs[k];
-    if (!r.residuals.rows.empty()) {
-      WriteDat(fig_dir + "/" + dat("identify_residuals", k), r.residuals, {"sample", "norm", "weight"});
-      figures.push_back({"identify_residuals_" + std::to_string(k), "Reprojection residuals per sample: " + r.label,
-                         "set xlabel 'sample'\nset ylabel '|residual| [px]'\nset logscale y\nplot '" +
-                             dat("identify_residuals", k) + "' using 1:2 with points pt 7 ps 0.3 title 'residual'\n"});
-    }
-    if (!r.evaluations.rows.empty()) {
-      WriteDat(fig_dir + "/" + dat("tune_objective", k), r.evaluations, {"index", "objective", "feasible"});
-      figures.push_back({"tune_objective_" + std::to_string(k), "Tuning objective over evaluations: " + r.label,
-                         "set xlabel 'evaluation'\nset ylabel 'objective [s]'\nset logscale y\nplot '" +
-                             dat("tune_objective", k) + "' using 1:($3 > 0 ? $2 : 1/0) with points pt 7 title 'feasible', '" +
-                             dat("tune_objective", k) + "' using 1:($3 > 0 ? 1/0 : $2) with points pt 1 title 'infeasible'\n"});
-    }
-  }
+  // ---- Figures (runs overlaid), written beside their data.
+  figures = MakeFigures(runs, fig_dir, options);
 
   // ---- Render every figure with gnuplot (the scripts stay in figures/ for re-rendering).
   for (const Figure& f : figures) {
     const std::string gp = f.name + ".gp";
     std::ofstream s(fig_dir + "/" + gp);
-    s << "# " << f.title << " (uvs report). Re-render: gnuplot " << gp << "\n"
-      << "set terminal svg size " << options.width << "," << options.height
-      << " dynamic noenhanced font 'sans,11' background '#ffffff'\n"
-      << "set output '" << f.name << ".svg'\nset grid\nset key below box\nset title "
-      << GnuplotString(f.title) << "\n"
+    s << ScriptHead(f,
+                    "set terminal svg size " + std::to_string(options.width) + "," + std::to_string(options.height) +
+                        " dynamic noenhanced font 'sans,11' background '#ffffff'",
+                    f.name + ".svg")
       << f.script;
     s.close();
     if (!options.render) continue;

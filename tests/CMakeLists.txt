@@ -35,7 +35,7 @@ add_executable(test_tune tune/test_tune.cpp)
 target_link_libraries(test_tune PRIVATE uvs_tune uvs_io GTest::gtest_main)
 gtest_discover_tests(test_tune DISCOVERY_TIMEOUT 60)
 
-add_executable(test_reports reports/test_report.cpp)
+add_executable(test_reports reports/test_report.cpp reports/test_report_figures.cpp)
 target_link_libraries(test_reports PRIVATE uvs_reports uvs_io uvs_verify uvs_identify GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(test_reports DISCOVERY_TIMEOUT 60)
 

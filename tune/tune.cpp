@@ -268,7 +268,7 @@ void Tuner::Report() {
   const Gains g = GainsAt(o_, start_gains_, n_, b.x);
   std::ostringstream os;
   os << "eval " << done << "/" << o_.max_evals << ", " << Fmt(done / std::max(el, 1e-9), 3) << "/s, best "
-     << Fmt(b.objective) << (b.feasible ? " s" : " (infeasible)") << " at Kp " << FormatGain(g.Kp, 3) << " Kv "
+     << Fmt(b.objective) << (b.feasible ? " s" : b.violation > kViolationTol ? " (penalty: a limit broken)" : " (penalty: not converged)") << " at Kp " << FormatGain(g.Kp, 3) << " Kv "
      << FormatGain(g.Kv, 3) << " K1 " << Fmt(g.K1, 3) << " K2 " << Fmt(g.K2, 3) << ", ~"
      << Fmt(el / std::max(done, 1) * std::max(0, o_.max_evals - done), 3) << " s left";
   o_.progress(os.str());
@@ -404,16 +404,25 @@ void Tuner::Run() {
   sum.best_times = best.times;
   sum.evaluations = static_cast<int>(res_->evaluations.size());
   for (const TuneEvaluation& e : res_->evaluations) sum.replayed += e.replayed;
+  // A point is infeasible when it breaks a limit; one that meets every limit but does not
+  // reach the band within the horizon has not converged (a longer horizon may be all it needs).
+  const auto verdict = [&](const TuneEvaluation& e) {
+    return e.feasible ? Fmt(e.objective) + " s"
+                      : e.violation > kViolationTol ? std::string("infeasible") : std::string("not converged");
+  };
   if (best.feasible) {
     sum.status = TuneStatus::kSuccess;
-    sum.message = "best " + Fmt(best.objective) + " s (start " +
-                  (start.feasible ? Fmt(start.objective) + " s" : std::string("infeasible")) + ")";
-  } else {
+    sum.message = "best " + Fmt(best.objective) + " s (start " + verdict(start) + ")";
+  } else if (best.violation > kViolationTol) {
     sum.status = TuneStatus::kInfeasible;
-    sum.message = "no evaluated gains met every limit and converged within " + Fmt(horizon_) + " s; the least infeasible " +
-                  (best.violation > kViolationTol ? "exceeds a limit by " + Fmt(100 * best.violation, 3) + " %"
-                                                  : std::string("meets every limit but does not converge")) +
-                  " (" + Fmt(best.objective) + " penalized)";
+    sum.message = "no evaluated gains met every limit and converged within " + Fmt(horizon_) +
+                  " s; the least infeasible exceeds a limit by " + Fmt(100 * best.violation, 3) + " % (penalty " +
+                  Fmt(best.objective) + ")";
+  } else {
+    sum.status = TuneStatus::kNotConverged;
+    sum.message = "the best evaluated gains meet every limit but do not reach the band within " +
+                  Fmt(horizon_) + " s (penalty " + Fmt(best.objective) +
+                  "); a longer --horizon or a wider --decades may find some that do";
   }
   // Margins at the best point, from a re-run (cheap next to the search).
   for (const Scenario& r0 : runs_) {
@@ -464,6 +473,7 @@ const char* ToString(TuneStatus s) {
     case TuneStatus::kNotRun: return "not_run";
     case TuneStatus::kSuccess: return "success";
     case TuneStatus::kInfeasible: return "infeasible";
+    case TuneStatus::kNotConverged: return "not_converged";
     case TuneStatus::kFailed: return "failed";
   }
   return "?";

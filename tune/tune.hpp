@@ -5,7 +5,8 @@
 // Variables are log10 of each gain (Kv optionally per joint) within +- `decades` of the start.
 // An evaluation simulates every scenario (x every perturbed sample of its initial estimate) over
 // `horizon` seconds, in parallel threads; its objective is the mean (or max) convergence time.
-// A run that breaks a limit, stops early or does not converge is infeasible: in the global
+// A run that breaks a limit or stops early is infeasible, one that does not converge within the
+// horizon is not converged; either is not "feasible" and gets a penalty, not a time: in the global
 // stage it gets a graded penalty (horizon x (2 + log10(1 + error/band)) + horizon x violation)
 // so that a derivative-free search still sees a slope; in the local stage COBYLA gets the
 // limits as explicit constraints (BOBYQA, without constraints, gets the penalty).
@@ -72,7 +73,9 @@ struct TuneEvaluation {
   double wall_s = 0.0;
 };
 
-enum class TuneStatus { kNotRun, kSuccess, kInfeasible, kFailed };
+/// kInfeasible: every evaluated point broke a limit; kNotConverged: the best met every limit
+/// but none reached the band within the horizon.
+enum class TuneStatus { kNotRun, kSuccess, kInfeasible, kNotConverged, kFailed };
 const char* ToString(TuneStatus s);
 
 struct TuneSummary {

@@ -309,6 +309,16 @@ TEST(CliTune, WritesItsFilesAndResumesAKilledRun) {
   ASSERT_EQ(b.code, 0) << b.err;
   EXPECT_EQ(BestOf(Slurp(dir + "/b/tune.json")), BestOf(ja));
   EXPECT_FALSE(BestOf(ja).empty());
+  // --resume DIR alone: the scenarios and options come from DIR/tune_options.json (issue 14 item 5).
+  // (killed later than b: tune_options.json is written first, then the evaluations; a run that
+  // finished is resumed by replaying every evaluation, with the same end)
+  std::system(("timeout -s KILL 0.6 " + std::string(UVS_EXE) + " tune " + kFastTask + " -o " + dir +
+               "/c >/dev/null 2>&1").c_str());
+  const CommandResult c = Uvs("tune --resume " + dir + "/c");
+  ASSERT_EQ(c.code, 0) << c.err;
+  EXPECT_EQ(BestOf(Slurp(dir + "/c/tune.json")), BestOf(ja));
+  EXPECT_EQ(Uvs("tune --resume " + dir + "/c --seed 4").code, 2);  // another option than the run's
+  EXPECT_EQ(Uvs("tune --resume " + dir + "/nothing-here").code, 2);
 }
 
 TEST(CliTune, InfeasibleExitsFive) {

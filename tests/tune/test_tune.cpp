@@ -6,6 +6,7 @@
 
 #include "core/robot.hpp"
 #include "io/scenario_io.hpp"
+#include "io/tune_io.hpp"
 #include "sim/simulate.hpp"
 #include "tune/tune.hpp"
 
@@ -214,13 +215,33 @@ TEST(Tune, InfeasibleLimitsEndWithAClearReport) {
   EXPECT_EQ(r.summary.status, TuneStatus::kInfeasible);
   EXPECT_NE(r.summary.message.find("no evaluated gains met every limit"), std::string::npos) << r.summary.message;
   EXPECT_LT(r.summary.margins.at("torque"), 0.0);
-  // No limit at all, but a horizon too short to converge in: said as such, not as a 0 % excess.
+  // No limit at all, but a horizon too short to converge in: "not converged" (issue 14 item 5),
+  // not "infeasible" and not a 0 % excess.
   TuneOptions short_horizon = Small(6);
   short_horizon.horizon = 0.2;
   TuneResult q;
   Tune(short_horizon, {Fast()}, &q);
-  EXPECT_EQ(q.summary.status, TuneStatus::kInfeasible);
-  EXPECT_NE(q.summary.message.find("meets every limit but does not converge"), std::string::npos) << q.summary.message;
+  EXPECT_EQ(q.summary.status, TuneStatus::kNotConverged);
+  EXPECT_STREQ(ToString(q.summary.status), "not_converged");
+  EXPECT_NE(q.summary.message.find("meet every limit but do not reach the band within 0.2 s"), std::string::npos)
+      << q.summary.message;
+  EXPECT_EQ(q.summary.message.find("infeasible"), std::string::npos) << q.summary.message;
+}
+
+// tune.json's horizon_s is the horizon the evaluations simulated: the scenario's duration when
+// --horizon is not given (it said 0.0), the option when it is (issue 14 item 5).
+TEST(TuneJson, HorizonIsTheOneSimulated) {
+  TuneResult r;
+  TuneOptions o;
+  nlohmann::json j = TuneJson(r, {Fast({"sim.duration=7.5"})}, o);
+  EXPECT_EQ(j["horizon_s"], 7.5);
+  EXPECT_EQ(j["horizon_from"], "sim.duration of the scenario");
+  j = TuneJson(r, {Fast({"sim.duration=7.5"}), Fast({"sim.duration=9"})}, o);
+  EXPECT_EQ(j["horizon_s"], nlohmann::json({7.5, 9.0}));
+  o.horizon = 3;
+  j = TuneJson(r, {Fast()}, o);
+  EXPECT_EQ(j["horizon_s"], 3.0);
+  EXPECT_EQ(j["horizon_from"], "horizon option");
 }
 
 TEST(Tune, SeveralScenariosAndSamplesAggregate) {
