@@ -446,7 +446,9 @@ int RunTune(const TuneArgs& a) {
   // The convergence time reported is over the horizon: the file reproduces it.
   if (o.horizon > 0) tuned.sim.duration = o.horizon;
   // tune.json last: when it is there, the run finished and tuned.toml is its result.
-  uvs::WriteFileAtomic(dir + "/tuned.toml", uvs::ScenarioToToml(tuned));
+  uvs::TomlForm as_given;  // the user's form: preset name, gain shapes, desired pixels
+  as_given.as_given = true;
+  uvs::WriteFileAtomic(dir + "/tuned.toml", uvs::ScenarioToToml(tuned, as_given));
   uvs::WriteFileAtomic(dir + "/tune.json", uvs::JsonFileText(uvs::TuneJson(result, scenarios, o)));
   std::cout << result.summary.BriefReport() << " -> " << dir << "\n";
   if (result.summary.status == uvs::TuneStatus::kInfeasible ||

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/camera.hpp"
+#include "core/format.hpp"
 #include "core/features.hpp"
 #include "core/law.hpp"
 #include "core/robot.hpp"
@@ -98,6 +99,9 @@ struct Scenario {
   TaskSpec task;
   bool has_gains = false;
   Gains gains;
+  /// The shape Kp and Kv were given in (a number, Kv's diagonal, a matrix): written back so
+  /// (tuned.toml), widened only when the value needs it (a per-joint Kv tuned from a number).
+  GainShape kp_form = GainShape::kFull, kv_form = GainShape::kFull;
   AdaptationSpec adaptation;
   SimSpec sim;
   NoiseSpec noise;

@@ -299,6 +299,7 @@ void ReadGains(const Reader& rd, const toml::table& t, Scenario* s) {
     const double v = rd.NumberOf(*kp, "gains.Kp");
     if (v < 0.0) rd.Fail(kp, "gains.Kp", "a positive number (or 0)", Describe(*kp));
     g.Kp = v * Eigen::Matrix2d::Identity();
+    s->kp_form = GainShape::kScalar;
     if (v == 0.0) s->warnings.push_back(rd.file() + ": gains.Kp = 0: the image error is not fed back");
   } else {
     g.Kp = rd.Matrix(*kp, "gains.Kp", 2, 2, "symmetric positive definite");
@@ -310,10 +311,12 @@ void ReadGains(const Reader& rd, const toml::table& t, Scenario* s) {
     const double v = rd.NumberOf(*kv, "gains.Kv");
     if (!(v > 0.0)) rd.Fail(kv, "gains.Kv", "a positive number", Describe(*kv));
     g.Kv = v * MatrixNd::Identity(n, n);
+    s->kv_form = GainShape::kScalar;
   } else if (kv->is_array() && kv->as_array()->size() > 0 && (*kv->as_array())[0].is_number()) {
     const Eigen::VectorXd d = rd.Vector(*kv, "gains.Kv", n, "the diagonal, n = " + std::to_string(n));
     if (!(d.minCoeff() > 0.0)) rd.Fail(kv, "gains.Kv", "positive diagonal entries", Describe(*kv));
     g.Kv = d.asDiagonal();
+    s->kv_form = GainShape::kDiagonal;
   } else {
     const Eigen::MatrixXd K = rd.Matrix(*kv, "gains.Kv", n, n, "symmetric positive definite");
     if (!IsSpd(K, &why)) rd.Fail(kv, "gains.Kv", "a symmetric positive-definite matrix", why);

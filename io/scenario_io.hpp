@@ -36,8 +36,18 @@ Scenario LoadScenarioPreset(const std::string& name,
                             const std::vector<std::string>& overrides = {},
                             ScenarioNeeds needs = ScenarioNeeds::kFull);
 
-/// The scenario as resolved (presets expanded, defaults filled in) in the same TOML format;
-/// parsing the result gives back the same scenario.
-std::string ScenarioToToml(const Scenario& s);
+/// How ScenarioToToml writes what the user could have written several ways.
+struct TomlForm {
+  /// false (scenario.toml of an output folder): the robot preset expanded into its link table,
+  /// desired_q however the target was given. true (tuned.toml): `robot.preset = NAME` and
+  /// `task.desired_pixels` as the user gave them.
+  bool as_given = false;
+};
+
+/// The scenario with defaults filled in, in the same TOML format; parsing the result gives back
+/// the same scenario. Every number is the shortest text that reads back as the same double
+/// (0.03, not 0.029999999999999999); Kp and Kv keep the shape they were given in
+/// (Scenario::kp_form, kv_form), widened only when the value needs it.
+std::string ScenarioToToml(const Scenario& s, const TomlForm& form = {});
 
 }  // namespace uvs

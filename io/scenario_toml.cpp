@@ -1,8 +1,9 @@
-// The resolved scenario written back as TOML (scenario.toml of every output folder): presets
-// expanded, defaults filled in, every number with 17 significant digits so that parsing the
-// text gives back the same scenario (ParseScenario, scenario_io.cpp).
+// The scenario written back as TOML (scenario.toml of every output folder, tuned.toml):
+// defaults filled in, every number as the shortest text that parses back to the same double, so
+// that parsing the text gives back the same scenario (ParseScenario, scenario_io.cpp).
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <set>
 #include <sstream>
@@ -13,17 +14,23 @@
 namespace uvs {
 namespace {
 
+// The shortest %g text (1 to 17 significant digits) that strtod reads back as v exactly.
 std::string FormatNumber(double v) {
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
+  for (int digits = 1; digits <= 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v || std::isnan(v)) break;
+  }
   std::string s = buf;
   if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
   return s;
 }
 
+int Rank(GainShape g) { return g == GainShape::kScalar ? 0 : g == GainShape::kDiagonal ? 1 : 2; }
+
 }  // namespace
 
-std::string ScenarioToToml(const Scenario& s) {
+std::string ScenarioToToml(const Scenario& s, const TomlForm& form) {
   std::ostringstream os;
   auto str = [](const std::string& v) {
     std::string out = "\"";
@@ -44,18 +51,31 @@ std::string ScenarioToToml(const Scenario& s) {
     for (int r = 0; r < M.rows(); ++r) out += (r ? ", " : "") + vec(Eigen::VectorXd(M.row(r).transpose()));
     return out + "]";
   };
-  os << "# Resolved by uvs: presets expanded, defaults filled in.\n";
+  // A gain in the shape it was given in, or the wider one its value needs.
+  auto gain = [&](const Eigen::MatrixXd& M, GainShape given) {
+    const GainShape shape = Rank(ShapeOf(M)) > Rank(given) ? ShapeOf(M) : given;
+    if (shape == GainShape::kScalar) return FormatNumber(M(0, 0));
+    if (shape == GainShape::kDiagonal) return vec(Eigen::VectorXd(M.diagonal()));
+    return mat(M);
+  };
+  const bool preset = form.as_given && !s.robot_preset.empty();
+  os << (form.as_given ? "# Written by uvs: defaults filled in.\n" : "# Resolved by uvs: presets expanded, defaults filled in.\n");
   os << "name = " << str(s.name) << "\n";
   os << "description = " << str(s.description) << "\n\n";
   const RobotModel& m = s.robot;
   os << "[robot]\n";
-  if (!s.robot_preset.empty()) os << "# expanded from preset " << str(s.robot_preset) << "\n";
-  os << "name = " << str(m.name) << "\n";
-  os << "convention = " << (m.convention == DhConvention::kModified ? "\"modified\"" : "\"standard\"") << "\n";
-  os << "armature = " << (m.armature ? "true" : "false") << "\n";
-  os << "gravity = " << vec(m.gravity) << "\n";
-  os << "tool = { R = " << mat(m.tool_R) << ", t = " << vec(m.tool_t) << " }\n";
-  for (const Link& L : m.links) {
+  if (preset) {
+    os << "preset = " << str(s.robot_preset) << "\narmature = " << (m.armature ? "true" : "false")
+       << "\ngravity = " << vec(m.gravity) << "\n";
+  } else {
+    if (!s.robot_preset.empty()) os << "# expanded from preset " << str(s.robot_preset) << "\n";
+    os << "name = " << str(m.name) << "\n";
+    os << "convention = " << (m.convention == DhConvention::kModified ? "\"modified\"" : "\"standard\"") << "\n";
+    os << "armature = " << (m.armature ? "true" : "false") << "\n";
+    os << "gravity = " << vec(m.gravity) << "\n";
+    os << "tool = { R = " << mat(m.tool_R) << ", t = " << vec(m.tool_t) << " }\n";
+  }
+  for (const Link& L : preset ? std::vector<Link>{} : m.links) {
     os << "\n[[robot.links]]\n";
     os << "alpha = " << FormatNumber(L.alpha) << "\na = " << FormatNumber(L.a)
        << "\nd = " << FormatNumber(L.d) << "\noffset = " << FormatNumber(L.offset)
@@ -89,13 +109,20 @@ std::string ScenarioToToml(const Scenario& s) {
   for (int i = 0; i < s.features.p(); ++i) os << (i ? ", " : "") << vec(s.features.points[i]);
   os << "]\n";
   if (s.has_task) {
-    os << "\n[task]\nq0 = " << vec(s.task.q0) << "\ndq0 = " << vec(s.task.dq0)
-       << "\ndesired_q = " << vec(s.task.desired_q) << "\n";
-    if (s.task.desired_pixels)
-      os << "# desired_pixels were given; fit residual " << FormatNumber(s.task.desired_residual_px) << " px\n";
+    os << "\n[task]\nq0 = " << vec(s.task.q0) << "\ndq0 = " << vec(s.task.dq0) << "\n";
+    if (form.as_given && s.task.desired_pixels) {
+      const Eigen::VectorXd& px = *s.task.desired_pixels;
+      os << "desired_pixels = [";
+      for (int j = 0; j < px.size() / 2; ++j) os << (j ? ", " : "") << vec(Eigen::Vector2d(px.segment<2>(2 * j)));
+      os << "]\n";
+    } else {
+      os << "desired_q = " << vec(s.task.desired_q) << "\n";
+      if (s.task.desired_pixels)
+        os << "# desired_pixels were given; fit residual " << FormatNumber(s.task.desired_residual_px) << " px\n";
+    }
   }
   if (s.has_gains) {
-    os << "\n[gains]\nKp = " << mat(s.gains.Kp) << "\nKv = " << mat(s.gains.Kv)
+    os << "\n[gains]\nKp = " << gain(s.gains.Kp, s.kp_form) << "\nKv = " << gain(s.gains.Kv, s.kv_form)
        << "\nK1 = " << FormatNumber(s.gains.K1) << "\nK2 = " << FormatNumber(s.gains.K2) << "\n";
   }
   const AdaptationSpec& a = s.adaptation;

@@ -92,6 +92,36 @@ TEST(Presets, ResolvedTomlReadsBackToTheSameScenario) {
   }
 }
 
+// tuned.toml is written in the user's form (issue 14 item 6): the preset named, not expanded;
+// the shortest numbers that read back exactly; Kp and Kv in the shape given; desired pixels as
+// pixels. It parses back to the same scenario, and writes again to the same text.
+TEST(Presets, WrittenAsGivenKeepsTheUsersForm) {
+  const Scenario a = LoadScenarioPreset(
+      "thesis-sim1", {"gains.K1=0.03", "gains.Kv=[2.0, 2.5, 3.0]",
+                      "task.desired_pixels=[[300.42, 346.14], [306.19, 360.28], [295.0, 329.1]]"});
+  TomlForm form;
+  form.as_given = true;
+  const std::string text = ScenarioToToml(a, form);
+  EXPECT_NE(text.find("preset = \"puma560-akb-3dof\""), std::string::npos) << text;
+  EXPECT_EQ(text.find("[[robot.links]]"), std::string::npos) << text;
+  EXPECT_NE(text.find("K1 = 0.03\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("Kp = 2e-05\n"), std::string::npos) << text;  // a number stays a number
+  EXPECT_NE(text.find("Kv = [2.0, 2.5, 3.0]\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("desired_pixels = [[300.42, 346.14]"), std::string::npos) << text;
+  EXPECT_EQ(text.find("99999"), std::string::npos) << text;
+  const Scenario b = ParseScenario(text, "tuned.toml");
+  EXPECT_EQ(ScenarioToToml(b, form), text);
+  EXPECT_EQ(ScenarioToToml(b), ScenarioToToml(a));  // the same scenario, resolved
+  EXPECT_EQ(a.gains.Kv, b.gains.Kv);
+  EXPECT_EQ(a.task.desired_q, b.task.desired_q);
+  // A value the given shape cannot hold widens it: a scalar Kv tuned per joint is a vector.
+  Scenario c = LoadScenarioPreset("thesis-sim1");
+  c.gains.Kv.diagonal() << 1.0, 2.0, 3.0;
+  EXPECT_NE(ScenarioToToml(c, form).find("Kv = [1.0, 2.0, 3.0]\n"), std::string::npos);
+  c.gains.Kv(0, 1) = c.gains.Kv(1, 0) = 0.5;
+  EXPECT_NE(ScenarioToToml(c, form).find("Kv = [[1.0, 0.5, 0.0], "), std::string::npos);
+}
+
 // ---- A minimal valid scenario, and one bad variant per validation rule.
 
 const char* kBase = R"(name = "base"
