@@ -76,6 +76,9 @@ void CheckNonAsciiPlacement(const std::string& text, const std::string& file) {
 constexpr int kMaxImageSide = 1000000;                    // px, camera.image_size
 constexpr double kMinRtol = 1e-14, kMaxRtol = 1e-2;       // sim.rtol
 constexpr double kMaxAtol = 1e-2;                         // sim.atol, in (0, this]
+// features.points: markers on the tool or on an object it holds; a point farther than this from
+// the tool frame is a unit slip (mm for m) or a typo (issue 14: 3.5 m was accepted).
+constexpr double kMaxFeatureOffset = 2.0;                 // m
 
 bool IsSpd(const Eigen::MatrixXd& M, std::string* why) {
   const double scale = M.cwiseAbs().maxCoeff();
@@ -183,7 +186,13 @@ void ReadFeatures(const Reader& rd, const toml::table& t, Scenario* s) {
     rd.Fail(n, "features.points", "3 to " + std::to_string(kMaxPoints) + " points",
             std::to_string(P.rows()) + " points");
   s->features.points.clear();
-  for (int i = 0; i < P.rows(); ++i) s->features.points.push_back(P.row(i).transpose());
+  for (int i = 0; i < P.rows(); ++i) {
+    if (!(P.row(i).norm() <= kMaxFeatureOffset))
+      rd.Fail(n, "features.points",
+              "tool-frame offsets within " + Num(kMaxFeatureOffset) + " m of the tool (metres, not millimetres)",
+              "point " + std::to_string(i + 1) + " " + Num(P.row(i).norm()) + " m away");
+    s->features.points.push_back(P.row(i).transpose());
+  }
   // Coincident points add no information: with all of them at one place the image of one pose
   // is a single point (theta is not identifiable from it, and the image error cannot fix more
   // than 2 joints). The law still runs, so this is a warning, not an error (README).
@@ -306,20 +315,23 @@ void ReadGains(const Reader& rd, const toml::table& t, Scenario* s) {
     if (!IsSpd(g.Kp, &why)) rd.Fail(kp, "gains.Kp", "a symmetric positive-definite 2x2 matrix", why);
   }
   const toml::node* kv = t.get("Kv");
-  if (!kv) rd.Fail(&t, "gains.Kv", "a number, an n-vector or an n x n SPD matrix", "no value (required)");
+  // Every Kv message names its three forms (the matrix message alone hid the other two).
+  const std::string forms = "a number > 0, " + std::to_string(n) + " numbers > 0 (the diagonal) or a " +
+                            std::to_string(n) + " x " + std::to_string(n) + " symmetric positive-definite matrix";
+  if (!kv) rd.Fail(&t, "gains.Kv", forms, "no value (required)");
   if (kv->is_number()) {
     const double v = rd.NumberOf(*kv, "gains.Kv");
-    if (!(v > 0.0)) rd.Fail(kv, "gains.Kv", "a positive number", Describe(*kv));
+    if (!(v > 0.0)) rd.Fail(kv, "gains.Kv", forms, Describe(*kv));
     g.Kv = v * MatrixNd::Identity(n, n);
     s->kv_form = GainShape::kScalar;
   } else if (kv->is_array() && kv->as_array()->size() > 0 && (*kv->as_array())[0].is_number()) {
-    const Eigen::VectorXd d = rd.Vector(*kv, "gains.Kv", n, "the diagonal, n = " + std::to_string(n));
-    if (!(d.minCoeff() > 0.0)) rd.Fail(kv, "gains.Kv", "positive diagonal entries", Describe(*kv));
+    const Eigen::VectorXd d = rd.Vector(*kv, "gains.Kv", n, forms);
+    if (!(d.minCoeff() > 0.0)) rd.Fail(kv, "gains.Kv", forms, Describe(*kv) + " (a diagonal entry <= 0)");
     g.Kv = d.asDiagonal();
     s->kv_form = GainShape::kDiagonal;
   } else {
-    const Eigen::MatrixXd K = rd.Matrix(*kv, "gains.Kv", n, n, "symmetric positive definite");
-    if (!IsSpd(K, &why)) rd.Fail(kv, "gains.Kv", "a symmetric positive-definite matrix", why);
+    const Eigen::MatrixXd K = rd.Matrix(*kv, "gains.Kv", n, n, forms);
+    if (!IsSpd(K, &why)) rd.Fail(kv, "gains.Kv", forms, why);
     g.Kv = K;
   }
   g.K1 = rd.Positive(t, "gains", "K1", std::nullopt);
@@ -418,20 +430,44 @@ void ReadNoise(const Reader& rd, const toml::table* t, Scenario* s) {
   }
 }
 
-/// Points must be in front of the true camera at q0 and at the desired pose.
-void CheckDepths(const Reader& rd, const toml::table& task, Scenario* s) {
+/// Points must be in front of the true camera at q0 and at the desired pose, and inside the
+/// image at the desired pose (when camera.image_size is given): a target the camera cannot see
+/// is refused before the run when the start is inside it (a start outside the image is a run
+/// that stops at t = 0 with that reason). A point behind the camera is
+/// blamed on camera.t when the robot's base itself is behind it (t_z <= 0: the base origin in
+/// the camera frame), else on the pose.
+void CheckViews(const Reader& rd, const toml::table& task, const toml::table& camera, Scenario* s) {
   const Vector12d theta = s->camera.Theta();
   const std::pair<const char*, const VectorNd*> poses[] = {{"q0", &s->task.q0},
                                                            {"desired_q", &s->task.desired_q}};
+  const CameraSpec& c = s->camera;
+  bool start_inside = true;
   for (const auto& [key, q] : poses) {
     const Image im = ProjectFeatures(s->robot, s->features, theta, *q);
+    const char* k = task.get(key) ? key : "desired_pixels";
     for (int i = 0; i < im.z.size(); ++i) {
-      if (!(im.z(i) > 0.0)) {
-        const char* k = task.get(key) ? key : "desired_pixels";
-        rd.Fail(task.get(k), std::string("task.") + k,
-                "every feature point in front of the camera (depth > 0)",
-                "point " + std::to_string(i + 1) + " at depth " + Num(im.z(i)) + " m");
-      }
+      if (im.z(i) > 0.0) continue;
+      const std::string found = "point " + std::to_string(i + 1) + " at depth " + Num(im.z(i)) + " m at task." + k;
+      if (!(c.t(2) > 0.0))
+        rd.Fail(camera.get("t"), "camera.t",
+                "the robot's base in front of the camera: camera.t is the base origin in the camera frame (t_z > 0)",
+                found + ", with t_z = " + Num(c.t(2)) + " m");
+      rd.Fail(task.get(k), std::string("task.") + k,
+              "every feature point in front of the camera (depth > 0; else check camera.R and camera.t)", found);
+    }
+    if (!c.has_image_size) continue;
+    const auto inside = [&c](double u, double v) { return u >= 0 && u <= c.width && v >= 0 && v <= c.height; };
+    if (q == &s->task.q0) {
+      for (int i = 0; i < im.z.size(); ++i) start_inside = start_inside && inside(im.xi(2 * i), im.xi(2 * i + 1));
+      continue;
+    }
+    for (int i = 0; i < im.z.size() && start_inside; ++i) {
+      const double u = im.xi(2 * i), v = im.xi(2 * i + 1);
+      if (inside(u, v)) continue;
+      rd.Fail(task.get(k), std::string("task.") + k,
+              "every feature inside camera.image_size [" + std::to_string(c.width) + ", " + std::to_string(c.height) +
+                  "] px (0 <= u <= width, 0 <= v <= height)",
+              "point " + std::to_string(i + 1) + " at (" + Num(u) + ", " + Num(v) + ") px");
     }
   }
 }
@@ -531,7 +567,7 @@ Scenario ParseScenario(const std::string& text, const std::string& source_name,
                            ": task.desired_pixels unreachable by " + Num(fit.residual_px) + " px");
     }
   }
-  if (task && s.has_camera) CheckDepths(rd, *task, &s);
+  if (task && s.has_camera) CheckViews(rd, *task, *rd.Table(root, "", "camera", true), &s);
   return s;
 }
 

@@ -12,6 +12,7 @@
 
 #include <toml++/toml.h>
 
+#include "core/camera.hpp"
 #include "core/format.hpp"
 #include "core/types.hpp"
 #include "io/errors.hpp"
@@ -63,6 +64,15 @@ inline std::string DescribeValue(const toml::node& n) {
 inline std::string Describe(const toml::node& n) { return Shorten(DescribeValue(n)); }
 
 inline std::string Num(double v) { return FormatSig(v, 6); }
+
+// Rotations (Reader::Rotation). A matrix read from 17 digits is orthonormal to ~1e-15.
+constexpr double kRotationTol = 1e-9;
+// Typed to 6 significant digits each entry is off by <= 5e-7, so R^T R by <= ~3e-6.
+constexpr double kTypedRotationTol = 1e-5;
+// orthonormalize: a rotation rounded to one decimal is within 0.15 (9 entries off by <= 0.05);
+// the thesis's printed R = [[0,1,0],[0.09,0,1],[1,0,0.09]] is 0.127 from its nearest rotation.
+// The matrix 0.66 away that was accepted before is not a rounded rotation.
+constexpr double kMaxOrthonormalizeDistance = 0.2;
 
 class Reader {
  public:
@@ -231,23 +241,47 @@ class Reader {
     return M;
   }
 
+  /// A rotation matrix (shared/spec/files.md): orthonormal to kRotationTol; typed to ~6 digits
+  /// (within kTypedRotationTol) it is replaced by the nearest rotation with a warning; with
+  /// `orthonormalize` a matrix up to kMaxOrthonormalizeDistance from a rotation is too; a
+  /// reflection (det < 0) or anything farther is refused.
   Matrix3d Rotation(const toml::table& t, const std::string& section, bool orthonormalize,
                     std::vector<std::string>* warnings) const {
     const toml::node* n = t.get("R");
     const std::string key = Join(section, "R");
     if (!n) Fail(&t, key, "a 3x3 rotation matrix", "no value (required)");
     Matrix3d R = Matrix(*n, key, 3, 3, "a rotation");
-    std::string why;
-    if (!IsRotation(R, 1e-9, &why)) {
-      if (!orthonormalize || !R.allFinite() || std::abs(R.determinant()) < 1e-6)
-        Fail(n, key, "an orthonormal rotation with det +1 (or " + section + ".orthonormalize = true)",
-             why);
-      const Matrix3d Rn = NearestRotation(R);
-      warnings->push_back(file_ + ":" + std::to_string(n->source().begin.line) + ": " + key +
-                          " replaced by the nearest rotation (" + why + ")");
-      R = Rn;
+    if (IsRotation(R, kRotationTol, nullptr)) return R;
+    const double defect = (R.transpose() * R - Matrix3d::Identity()).cwiseAbs().maxCoeff();
+    const double det = R.determinant();
+    const std::string found = "max|R^T R - I| = " + Num(defect) + ", det = " + Num(det);
+    if (!R.allFinite() || !(std::abs(det) >= 1e-6))
+      Fail(n, key, "a rotation matrix (orthonormal, det +1)", found + ": singular");
+    if (det < 0)
+      Fail(n, key, "a rotation (det +1)",
+           found + ": a reflection (one axis mirrored: change the sign of one row); " + section +
+               ".orthonormalize cannot make it a rotation");
+    const Matrix3d Rn = NearestRotation(R);
+    const double distance = (R - Rn).norm();
+    const std::string line = file_ + ":" + std::to_string(n->source().begin.line) + ": ";
+    if (defect <= kTypedRotationTol) {
+      warnings->push_back(line + key + " is orthonormal to " + Num(defect) + " only (typed to about 6 digits): replaced by the nearest rotation");
+      return Rn;
     }
-    return R;
+    if (!orthonormalize)
+      Fail(n, key,
+           "an orthonormal rotation: max|R^T R - I| <= " + Num(kRotationTol) + " (up to " + Num(kTypedRotationTol) +
+               " is rounded with a warning), or " + section + ".orthonormalize = true to use the nearest rotation (" +
+               "accepted up to |R - nearest|_F = " + Num(kMaxOrthonormalizeDistance) + ")",
+           found + ", |R - nearest|_F = " + Num(distance));
+    if (distance > kMaxOrthonormalizeDistance)
+      Fail(n, key,
+           "with " + section + ".orthonormalize, a matrix within |R - nearest rotation|_F <= " +
+               Num(kMaxOrthonormalizeDistance) + " (a rotation rounded to 1-2 digits; the thesis's printed R is 0.127 away)",
+           "|R - nearest|_F = " + Num(distance) + " (" + found + "): this is not a rounded rotation");
+    warnings->push_back(line + key + " replaced by the nearest rotation (" + found + ", |R - nearest|_F = " +
+                        Num(distance) + ")");
+    return Rn;
   }
 
   const std::string& file() const { return file_; }

@@ -79,7 +79,7 @@ TEST(InputLimits, ImageSizeIsCheckedBeforeConversion) {
     const std::string err = ErrorOf(set);
     EXPECT_NE(err.find("key 'camera.image_size'"), std::string::npos) << set << ": " << err;
   }
-  const Scenario s = LoadScenarioPreset("thesis-sim2", {"camera.image_size=[1000000, 480]"});
+  const Scenario s = LoadScenarioPreset("thesis-sim2", {"camera.image_size=[1000000, 1000]"});
   EXPECT_EQ(s.camera.width, 1000000);
 }
 

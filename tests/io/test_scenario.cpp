@@ -213,7 +213,7 @@ const BadCase kBadCases[] = {
     {"kp_not_spd", "Kp = 2e-05", "Kp = [[1e-5, 0], [0, -1e-5]]", "gains.Kp", "positive-definite", "Kp ="},
     {"kp_not_symmetric", "Kp = 2e-05", "Kp = [[1e-5, 1e-6], [0, 1e-5]]", "gains.Kp", "non-symmetric", "Kp ="},
     {"kp_negative", "Kp = 2e-05", "Kp = -2e-05", "gains.Kp", "positive", "Kp ="},
-    {"kv_zero", "Kv = 2.0", "Kv = 0.0", "gains.Kv", "a positive number", "Kv ="},
+    {"kv_zero", "Kv = 2.0", "Kv = 0.0", "gains.Kv", "3 numbers > 0 (the diagonal)", "Kv ="},
     {"kv_matrix_not_spd", "Kv = 2.0", "Kv = [[1, 2, 0], [2, 1, 0], [0, 0, 1]]", "gains.Kv",
      "symmetric positive-definite", "Kv ="},
     {"kv_wrong_length", "Kv = 2.0", "Kv = [1.0, 2.0]", "gains.Kv", "3 numbers", "Kv ="},
@@ -228,8 +228,25 @@ const BadCase kBadCases[] = {
     {"rotation_wrong_shape", "R = [[0, 1, 0], [0.310217228116, 0, 0.950665699066], [0.950665699066, 0, -0.310217228116]]",
      "R = [[0, 1, 0], [0.310217228116, 0, 0.950665699066]]", "estimate.R", "3x3", "R = [[0, 1, 0], [0.310217228116, 0, 0.950665699066]]"},
     {"point_behind_camera_q0", "t = [-0.178262889375, -0.0940598373482, 2.51041074159]",
-     "t = [-0.178262889375, -0.0940598373482, -2.51041074159]", "task.q0", "in front of the camera",
-     "q0 ="},
+     "t = [-0.178262889375, -0.0940598373482, -2.51041074159]", "camera.t", "base origin in the camera frame",
+     "t = [-0.178262889375, -0.0940598373482, -2.51"},
+    // The cases of issue 14 item 9: each refused before the run, with the fix in the message.
+    {"kv_matrix_names_every_form", "Kv = 2.0", "Kv = [[1, 2, 0], [2, 1, 0], [0, 0, 1]]", "gains.Kv",
+     "a number > 0, 3 numbers > 0 (the diagonal) or a 3 x 3 symmetric positive-definite matrix", "Kv ="},
+    {"rotation_reflection", "R = [[0, 1, 0], [0.310217228116, 0, 0.950665699066], [0.950665699066, 0, -0.310217228116]]",
+     "R = [[0, 1, 0], [0.310217228116, 0, 0.950665699066], [-0.950665699066, 0, 0.310217228116]]\northonormalize = true",
+     "estimate.R", "a reflection", "R = [[0, 1, 0], [0.310217228116, 0, 0.950665699066], [-0.95"},
+    {"orthonormalize_too_far", "R = [[0, 1, 0], [0.310217228116, 0, 0.950665699066], [0.950665699066, 0, -0.310217228116]]",
+     "R = [[0.5, 1, 0], [0.31, 0, 0.95], [0.95, 0.5, -0.31]]\northonormalize = true", "estimate.R",
+     "not a rounded rotation", "R = [[0.5"},
+    {"rotation_tolerance_named", "R = [[0, 1, 0], [-0.0896376994959, 0, 0.995974438843], [0.995974438843, 0, 0.0896376994959]]",
+     "R = [[0, 1, 0], [-0.0896, 0, 0.996], [0.996, 0, 0.0896]]", "camera.R", "<= 1e-09 (up to 1e-05 is rounded",
+     "R = [[0, 1, 0], [-0.0896,"},
+    {"feature_far_from_tool", "points = [[-0.00564592578428, -0.022197215907, 0.00871900690971]",
+     "points = [[3.5, 0, 0]", "features.points", "within 2 m of the tool", "points ="},
+    // u0 310 px lower: the start (u 100-110 px) inside, the target (u -15 to -4 px) left of the image.
+    {"desired_outside_image", "u0 = 300.0", "u0 = -10.0\nimage_size = [640, 600]", "task.desired_q",
+     "inside camera.image_size [640, 600]", "desired_q ="},
     {"q0_wrong_length", "q0 = [1.46939226736, 0.038778731883, 0.199822694571]", "q0 = [1.4, 0.03]",
      "task.q0", "3 numbers", "q0 ="},
     {"dq0_wrong_length", "[task]\n", "[task]\ndq0 = [0, 0, 0, 0]\n", "task.dq0", "3 numbers", "dq0 ="},
@@ -329,6 +346,25 @@ TEST(Scenario, OrthonormalizeAcceptsThesisRotationWithWarning) {
   // Without orthonormalize the same matrix is refused.
   text.replace(text.find("orthonormalize = true"), 21, "");
   EXPECT_THROW(ParseScenario(text, "ortho.toml"), InputError);
+}
+
+// A rotation typed to 6 digits is accepted (the nearest rotation, with a warning); the
+// thesis's printed true R, 0.127 from a rotation, is accepted with orthonormalize (issue 14 item 9).
+TEST(Scenario, RotationTypedToSixDigitsAndThePrintedThesisRotationAreAccepted) {
+  std::string text = kBase;
+  const std::string exact = "R = [[0, 1, 0], [-0.0896376994959, 0, 0.995974438843], [0.995974438843, 0, 0.0896376994959]]";
+  text.replace(text.find(exact), exact.size(), "R = [[0, 1, 0], [-0.0896377, 0, 0.995974], [0.995974, 0, 0.0896377]]");
+  Scenario s = ParseScenario(text, "typed.toml");
+  std::string why;
+  EXPECT_TRUE(IsRotation(s.camera.R, 1e-12, &why)) << why;
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("typed to about 6 digits"), std::string::npos) << s.warnings[0];
+  text = kBase;
+  text.replace(text.find(exact), exact.size(), "R = [[0, 1, 0], [0.09, 0, 1], [1, 0, 0.09]]\northonormalize = true");
+  s = ParseScenario(text, "printed.toml");
+  EXPECT_TRUE(IsRotation(s.camera.R, 1e-12, &why)) << why;
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("|R - nearest|_F = 0.127"), std::string::npos) << s.warnings[0];
 }
 
 TEST(Scenario, ZeroKpAndMissingEstimateTranslationAreWarnings) {
