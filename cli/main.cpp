@@ -487,6 +487,9 @@ int main(int argc, char** argv) {
   FLAGS_minloglevel = 3;
   CLI::App app{"uvs: adaptive visual servoing with an uncalibrated camera"};
   app.require_subcommand(1);
+  // --help shows every option's default ("=VALUE"), read from the variable it sets; the
+  // subcommands inherit this (issue 14 item 13).
+  app.option_defaults()->always_capture_default();
   app.set_version_flag("--version", "uvs 0.1.0");
 
   ScenarioSource model_src;
@@ -551,7 +554,8 @@ int main(int argc, char** argv) {
   verify->add_option("--certificate-gap", va.options.certificate_gap,
                      "certificate: stop at this relative gap between the proven bound and the witness")->check(kFinite);
   verify->add_option("--seed", va.options.seed, "certificate: seed of the start grid");
-  verify->add_flag("!--no-certificate", va.options.certificate, "skip the certified region");
+  bool no_certificate = false;  // a plain flag: "!--no-certificate" printed as "--no-certificate{false}"
+  verify->add_flag("--no-certificate", no_certificate, "skip the certified region (default: certify it)");
   va.limits.AddTo(verify);
 
   TuneArgs ta;
@@ -563,15 +567,25 @@ int main(int argc, char** argv) {
   tune->add_option("--resume", ta.resume, "continue the run in this folder by replaying its evaluations.csv");
   tune->add_flag("--force", ta.force, "replace whatever is at the -o path, even if uvs did not write it");
   // One flag per option of uvs::TuneFields() (the [tune] keys), checked by the same code.
+  // Their defaults are uvs::TuneOptions{}'s, as tune.json writes them (the flags' text is empty).
+  const nlohmann::json tune_defaults = uvs::TuneOptionsJson(uvs::TuneOptions{});
   for (const uvs::TuneField& f : uvs::TuneFields()) {
-    if (f.kind == uvs::TuneField::kBool) tune->add_flag(f.flag, ta.flags[f.key], f.help);
-    else if (f.kind == uvs::TuneField::kFix) tune->add_option(f.flag, ta.fix, f.help)->type_name("GAIN=VALUE");
-    else
+    if (f.kind == uvs::TuneField::kBool) {
+      tune->add_flag(f.flag, ta.flags[f.key], f.help);
+    } else if (f.kind == uvs::TuneField::kFix) {
+      tune->add_option(f.flag, ta.fix, f.help)->type_name("GAIN=VALUE")->default_str("none");
+    } else {
+      const nlohmann::json& d = tune_defaults[f.key];
+      const std::string shown = d.is_null() || (d.is_array() && d.empty()) ? "none"
+                                : d.is_string()                            ? d.get<std::string>()
+                                                                           : d.dump();
       ta.given[f.key] = tune->add_option(f.flag, ta.text[f.key], f.help)
                             ->type_name(f.kind == uvs::TuneField::kInteger  ? "INT"
                                         : f.kind == uvs::TuneField::kNumber ? "NUMBER"
                                         : f.kind == uvs::TuneField::kList   ? "N1,N2,.."
-                                                                            : "TEXT");
+                                                                            : "TEXT")
+                            ->default_str(shown);
+    }
   }
 
   std::vector<std::string> report_dirs;
@@ -584,6 +598,13 @@ int main(int argc, char** argv) {
 
   CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios");
 
+  // An option without a value of its own (an empty text or list) says so in --help.
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+    for (CLI::Option* opt : sub->get_options())
+      if (opt->get_type_size() != 0 && !opt->get_positional() && !opt->get_required() &&
+          (opt->get_default_str().empty() || opt->get_default_str() == "[]"))
+        opt->default_str("none");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -594,7 +615,10 @@ int main(int argc, char** argv) {
   try {
     if (model->parsed()) return RunModel(model_src, q_text, dq_text, model_out);
     if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian, sim_verify, sim_force, sim_limits);
-    if (verify->parsed()) return RunVerify(va);
+    if (verify->parsed()) {
+      va.options.certificate = !no_certificate;
+      return RunVerify(va);
+    }
     if (identify->parsed()) return RunIdentify(id);
     if (tune->parsed()) return RunTune(ta);
     if (report->parsed()) return RunReport(report_dirs, report_out, report_force);

@@ -127,7 +127,10 @@ std::string CameraYaml(const CameraDecomposition& cam, int width, int height) {
   std::ostringstream os;
   os << "# Identified by uvs identify: K-hat of the decomposition M-hat = K [R | t] (spec §10).\n"
      << "# The extrinsics R-hat, t-hat are in identification.json.\n";
-  if (width > 0 && height > 0) os << "image_width: " << width << "\nimage_height: " << height << "\n";
+  if (width > 0 && height > 0)
+    os << "image_width: " << width << "\nimage_height: " << height << "\n";
+  else  // ROS's reader needs them: said here rather than guessed from the pixels' extent
+    os << "# image_width, image_height: not written, the scenario has no camera.image_size (add it to have them)\n";
   os << "camera_name: uvs_identified\n"
      << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [" << Num(k.au) << ", " << Num(k.skew) << ", "
      << Num(k.u0) << ", 0, " << Num(k.av) << ", " << Num(k.v0) << ", 0, 0, 1]\n"

@@ -42,7 +42,7 @@ void WriteSimulationOutput(const std::string& dir, const Scenario& s, const Simu
                            const nlohmann::json& extra, bool force) {
   OutputDir out(dir, "simulate", force);
   out.Write("trajectory.csv", FormatCsv(r.trajectory.columns, r.trajectory.rows));
-  if (s.adaptation.history != HistoryMode::kCurrent) {
+  {  // written for every history mode: with "current" (no samples kept) its header alone
     const int n = s.robot.n(), p = s.features.p();
     std::vector<std::string> cols{"t"};
     for (int i = 1; i <= n; ++i) cols.push_back("q" + std::to_string(i));

@@ -7,6 +7,9 @@
 #include <string>
 #include <vector>
 
+#include <regex>
+#include <sstream>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -39,6 +42,38 @@ TEST(Cli, HelpAndVersion) {
   EXPECT_NE(mhelp.out.find("--preset"), std::string::npos);
   EXPECT_EQ(Uvs("").code, 2);  // no verb
   EXPECT_EQ(Uvs("frobnicate").code, 2);
+}
+
+// Every option that takes a value shows its default in --help ("--margin FLOAT=0"), and
+// --no-certificate is a plain flag (issue 14 item 13: it printed as "--no-certificate{false}").
+TEST(Cli, HelpShowsEveryDefault) {
+  const std::regex takes_value(R"(^\s+(-\w, )?--[\w-]+ [A-Z][A-Z0-9,.=]*)");
+  for (const char* verb : {"model", "simulate", "identify", "verify", "tune", "report"}) {
+    const CommandResult h = Uvs(std::string(verb) + " --help");
+    ASSERT_EQ(h.code, 0) << verb;
+    std::istringstream lines(h.out);
+    int options = 0;
+    for (std::string line; std::getline(lines, line);) {
+      std::smatch m;
+      if (!std::regex_search(line, m, takes_value)) continue;
+      ++options;
+      const std::string head = line.substr(0, line.find("  ", m.length() - 1));
+      EXPECT_TRUE(head.find('=') != std::string::npos || line.find("REQUIRED") != std::string::npos)
+          << verb << ": " << line;
+    }
+    EXPECT_GT(options, 0) << verb << ":\n" << h.out;
+    EXPECT_EQ(h.out.find("{false}"), std::string::npos) << verb;
+  }
+  const std::string tune = Uvs("tune --help").out;
+  EXPECT_NE(tune.find("--max-evals INT=200"), std::string::npos) << tune;
+  EXPECT_NE(tune.find("--decades NUMBER=1.5"), std::string::npos) << tune;
+  const std::string verify = Uvs("verify --help").out;
+  EXPECT_NE(verify.find("--certificate-budget FLOAT=10"), std::string::npos) << verify;
+  EXPECT_NE(verify.find("--no-certificate "), std::string::npos) << verify;
+  // The plain flag still skips the certificate.
+  const CommandResult v = Uvs("verify --preset thesis-sim2 --set sim.duration=1 --set 'camera.image_size=[800, 1000]' "
+                              "--no-certificate");
+  EXPECT_NE(v.out.find("certificate: not computed (not asked for)"), std::string::npos) << v.out;
 }
 
 TEST(Cli, ModelPrintsThesisInitialPixels) {
@@ -132,7 +167,8 @@ TEST(CliSimulate, WritesTheOutputFolder) {
   const std::string again = TempDir() + "/again";
   ASSERT_EQ(Uvs("simulate " + dir + "/scenario.toml -o " + again).code, 0);
   EXPECT_EQ(Slurp(again + "/trajectory.csv"), traj);
-  EXPECT_FALSE(Exists(dir + "/history.csv"));  // history = "current"
+  // history = "current" keeps no samples: history.csv is its header alone (issue 14 item 11).
+  EXPECT_EQ(Slurp(dir + "/history.csv"), "t,q1,q2,q3,u1,v1,u2,v2,u3,v3,removed_at\n");
 }
 
 TEST(CliSimulate, HistoryAndSampledColumns) {
