@@ -194,7 +194,7 @@ int RunSimulate(const ScenarioSource& src, const std::string& out, const std::st
 }
 
 struct IdentifyArgs {
-  std::string log, out, loss = "huber", compare;
+  std::string log, out, loss = "huber", compare, delimiter = ",";
   bool force = false;
   ScenarioSource src;
   uvs::LogReadOptions read;
@@ -205,6 +205,7 @@ int RunIdentify(IdentifyArgs a) {
   CheckOutput(a.out, a.force, {a.compare, std::filesystem::path(a.log).parent_path().string()});
   const uvs::Scenario s = a.src.Load(uvs::ScenarioNeeds::kRobotFeatures);
   PrintWarnings(s);
+  a.read.delimiter = a.delimiter == "tab" ? '\t' : a.delimiter[0];
   uvs::LogReadReport report;
   const uvs::IdentificationData data =
       uvs::ReadIdentificationLog(a.log, s.robot.n(), s.features.p(), a.read, &report);
@@ -535,6 +536,8 @@ int main(int argc, char** argv) {
   identify->add_flag("--allow-rank-deficient", id.options.allow_rank_deficient,
                      "go on when rank Y < 11 (exit code 0 instead of 4)");
   identify->add_flag("--skip-bad-rows", id.read.skip_bad_rows, "skip, count and list bad rows");
+  identify->add_option("--delimiter", id.delimiter, "the log's field separator: one character, or tab")
+      ->check(CLI::IsMember({",", ";", "tab", "|", " "}));
   identify->add_option("--compare", id.compare, "a simulation output folder: its theta-hat(T) beside the offline one");
   identify->add_option("--threads", id.options.num_threads, "Ceres threads (default: all cores)")->check(CLI::PositiveNumber);
 

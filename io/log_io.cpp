@@ -5,16 +5,17 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/format.hpp"
 #include "io/errors.hpp"
 
 namespace uvs {
 namespace {
 
-std::vector<std::string> SplitCsv(const std::string& line) {
+std::vector<std::string> SplitCsv(const std::string& line, char delimiter) {
   std::vector<std::string> f;
   std::string cur;
   for (char c : line) {
-    if (c == ',') {
+    if (c == delimiter) {
       f.push_back(cur);
       cur.clear();
     } else if (c != '\r' && c != ' ' && c != '\t') {
@@ -33,7 +34,7 @@ IdentificationData ReadIdentificationLog(const std::string& path, int n, int p,
   if (!in) throw InputError(path, 0, "", "a readable CSV log", "cannot open it");
   std::string line;
   if (!std::getline(in, line)) throw InputError(path, 1, "", "a header row t,q1..qn,u1,v1..", "an empty file");
-  const std::vector<std::string> header = SplitCsv(line);
+  const std::vector<std::string> header = SplitCsv(line, options.delimiter);
   std::vector<std::string> want{"t"};
   for (int i = 1; i <= n; ++i) want.push_back("q" + std::to_string(i));
   for (int i = 1; i <= p; ++i) {
@@ -67,31 +68,34 @@ IdentificationData ReadIdentificationLog(const std::string& path, int n, int p,
     ++lineno;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     ++rep.rows_read;
-    const std::vector<std::string> f = SplitCsv(line);
-    std::string bad, key;
+    const std::vector<std::string> f = SplitCsv(line, options.delimiter);
+    // What is wrong with the row: one "expected X, found Y" (the column in `key`).
+    std::string key, expected, found;
     if (f.size() != header.size()) {
-      bad = std::to_string(f.size()) + " fields where the header has " + std::to_string(header.size());
+      expected = std::to_string(header.size()) + " fields, as the header";
+      found = std::to_string(f.size()) + " fields";
     }
     std::vector<double> v(want.size());
-    for (std::size_t k = 0; k < want.size() && bad.empty(); ++k) {
+    for (std::size_t k = 0; k < want.size() && expected.empty(); ++k) {
       const std::string& s = f[col[k]];
       char* end = nullptr;
       v[k] = std::strtod(s.c_str(), &end);
       if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v[k])) {  // a NUL byte ends c_str early
         key = want[k];
-        bad = "a finite number in column '" + want[k] + "', found \"" + ShortenForMessage(s) + "\"";
+        expected = "a finite number";
+        found = s.empty() ? "an empty field" : '"' + ShortenForMessage(s) + '"';
+        if (options.delimiter != ',' && s.find(',') != std::string::npos)
+          found += " (a decimal comma? numbers need a decimal point)";
       }
     }
-    if (bad.empty() && v[0] < t_last) {
+    if (expected.empty() && v[0] < t_last) {
       key = "t";
-      bad = "time going forward, found t = " + std::to_string(v[0]) + " after " + std::to_string(t_last);
+      expected = "time going forward (t >= the row before)";
+      found = "t = " + FormatSig(v[0], 9) + " after " + FormatSig(t_last, 9);
     }
-    if (!bad.empty()) {
-      if (!options.skip_bad_rows) {
-        throw InputError(path, lineno, key, key.empty() ? "as many fields as the header" : "a good row",
-                         bad);
-      }
-      rep.skipped.push_back("line " + std::to_string(lineno) + ": " + bad);
+    if (!expected.empty()) {
+      if (!options.skip_bad_rows) throw InputError(path, lineno, key, expected, found);
+      rep.skipped.push_back(InputError::Format("line " + std::to_string(lineno), 0, key, expected, found));
       continue;
     }
     t_last = v[0];

@@ -16,11 +16,12 @@ struct LogReadOptions {
   int max_samples = 0;         ///< 0 = all; otherwise thin evenly to at most this many
   double t_min = -std::numeric_limits<double>::infinity();  ///< s, time window
   double t_max = std::numeric_limits<double>::infinity();
+  char delimiter = ',';        ///< field separator (';' and '\t' logs are common); numbers use a decimal point
 };
 
 struct LogReadReport {
   int rows_read = 0, rows_used = 0;
-  std::vector<std::string> skipped;  ///< "line N: reason"
+  std::vector<std::string> skipped;  ///< "line N: column 'K': expected E, found F"
 };
 
 /// Reads a log for a robot with n joints and p points. Throws InputError naming the file,

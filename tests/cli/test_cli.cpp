@@ -272,6 +272,11 @@ TEST(CliIdentify, BadLogExitsTwoWithTheLine) {
   const CommandResult s = Uvs("identify " + dir + "/bad.csv --preset thesis-sim2 --skip-bad-rows -o " + dir + "/id");
   EXPECT_NE(s.err.find("skipped line 3"), std::string::npos) << s.err;
   EXPECT_EQ(s.code, 4);  // one sample of 3 points: fewer than 6 distinct points
+  // --delimiter: the same log with semicolons, the same error (issue 14 item 10).
+  WriteFile(dir + "/semi.csv", "t;q1;q2;q3;u1;v1;u2;v2;u3;v3\n0;1;2;3;1;2;3;4;5;6\n0.1;1;2;nan;1;2;3;4;5;6\n");
+  const CommandResult d = Uvs("identify " + dir + "/semi.csv --delimiter ';' --preset thesis-sim2 -o " + dir + "/id");
+  EXPECT_EQ(d.code, 2);
+  EXPECT_NE(d.err.find("semi.csv:3: key 'q3': expected a finite number, found \"nan\""), std::string::npos) << d.err;
 }
 
 }  // namespace

@@ -51,13 +51,13 @@ TEST(Log, ReadsGoodRowsAndIgnoresOtherColumns) {
 TEST(Log, BadLogsNameTheLine) {
   const std::vector<BadLog> cases = {
       {"missing column", "t,q1,u1\n0,0,1\n", 1, "column 'v1'"},
-      {"non-finite", Good(3) + "0.5,nan,300,200,x\n", 5, "finite number in column 'q1'"},
+      {"non-finite", Good(3) + "0.5,nan,300,200,x\n", 5, "key 'q1': expected a finite number, found \"nan\""},
       {"inf", Good(2) + "0.5,0.1,inf,200,x\n", 4, "column 'u1'"},
       {"not a number", Good(2) + "0.5,abc,300,200,x\n", 4, "found \"abc\""},
-      {"empty field", Good(2) + "0.5,,300,200,x\n", 4, "column 'q1'"},
-      {"too few fields", Good(2) + "0.5,0.1,300\n", 4, "3 fields where the header has 5"},
+      {"empty field", Good(2) + "0.5,,300,200,x\n", 4, "key 'q1': expected a finite number, found an empty field"},
+      {"too few fields", Good(2) + "0.5,0.1,300\n", 4, "expected 5 fields, as the header, found 3 fields"},
       {"too many fields", Good(2) + "0.5,0.1,300,200,x,y\n", 4, "6 fields"},
-      {"time backwards", Good(4) + "0.1,0,300,200,x\n", 6, "time going forward"},
+      {"time backwards", Good(4) + "0.1,0,300,200,x\n", 6, "expected time going forward (t >= the row before), found t = 0.1 after 0.3"},
   };
   for (const BadLog& c : cases) {
     try {
@@ -66,6 +66,11 @@ TEST(Log, BadLogsNameTheLine) {
     } catch (const InputError& e) {
       EXPECT_EQ(e.line(), c.line) << c.name << ": " << e.what();
       EXPECT_NE(std::string(e.what()).find(c.message), std::string::npos) << c.name << ": " << e.what();
+      // One "expected X, found Y" per message (issue 14 item 10: "expected a good row, found a
+      // finite number in column 'v1', found \"\"").
+      const std::string w = e.what();
+      EXPECT_EQ(w.find("expected", w.find("expected") + 1), std::string::npos) << w;
+      EXPECT_EQ(w.find("found", w.find("found") + 1), std::string::npos) << w;
     }
   }
   EXPECT_THROW(ReadIdentificationLog("/nonexistent.csv", 1, 1, {}, nullptr), InputError);
@@ -81,6 +86,31 @@ TEST(Log, SkipBadRowsCountsAndListsThem) {
   ASSERT_EQ(rep.skipped.size(), 2u);
   EXPECT_EQ(rep.skipped[0].rfind("line 5:", 0), 0u) << rep.skipped[0];
   EXPECT_EQ(rep.skipped[1].rfind("line 6:", 0), 0u) << rep.skipped[1];
+}
+
+// --delimiter: a semicolon log reads as its comma twin; a decimal comma is named as such.
+TEST(Log, DelimiterReadsSemicolonLogs) {
+  std::string text = Good(5);
+  for (char& c : text)
+    if (c == ',') c = ';';
+  LogReadOptions o;
+  o.delimiter = ';';
+  const IdentificationData d = ReadIdentificationLog(WriteTemp(text), 1, 1, o, nullptr);
+  const IdentificationData comma = ReadIdentificationLog(WriteTemp(Good(5)), 1, 1, {}, nullptr);
+  ASSERT_EQ(d.size(), comma.size());
+  for (int k = 0; k < d.size(); ++k) {
+    EXPECT_EQ(d.t[k], comma.t[k]);
+    EXPECT_EQ(d.q[k], comma.q[k]);
+    EXPECT_EQ(d.pixels[k], comma.pixels[k]);
+  }
+  try {
+    ReadIdentificationLog(WriteTemp("t;q1;u1;v1\n0;0,5;300;200\n"), 1, 1, o, nullptr);
+    ADD_FAILURE() << "a decimal comma accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("decimal comma"), std::string::npos) << e.what();
+  }
+  // Without the option the header is one column: the message names the missing one.
+  EXPECT_THROW(ReadIdentificationLog(WriteTemp(text), 1, 1, {}, nullptr), InputError);
 }
 
 TEST(Log, SubsamplingAndWindow) {
