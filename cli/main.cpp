@@ -474,9 +474,19 @@ int RunReport(const std::vector<std::string>& dirs, const std::string& out, bool
   return kDone;
 }
 
+// The built-in scenarios (--preset NAME) and robots (robot.preset = NAME), with each robot's
+// joint count and DH convention (README "Robots").
 int RunPresets() {
+  std::cout << "scenarios (--preset NAME):\n";
   for (const uvs::PresetInfo& p : uvs::ScenarioPresets())
-    std::cout << p.name << "\t" << p.description << "\n";
+    std::cout << "  " << p.name << "\t" << p.description << "\n";
+  std::cout << "robots ([robot] preset = \"NAME\"):\n";
+  for (const std::string& name : uvs::RobotPresetNames()) {
+    uvs::RobotModel m;
+    uvs::MakeRobotPreset(name, &m);
+    std::cout << "  " << name << "\tn = " << m.n() << ", convention = \""
+              << (m.convention == uvs::DhConvention::kModified ? "modified" : "standard") << "\", " << m.name << "\n";
+  }
   return kDone;
 }
 
@@ -599,7 +609,7 @@ int main(int argc, char** argv) {
   bool report_force = false;
   report->add_flag("--force", report_force, "replace whatever is at the -o path, even if uvs did not write it");
 
-  CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios");
+  CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios and robots");
 
   // An option without a value of its own (an empty text or list) says so in --help.
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))

@@ -139,6 +139,9 @@ TEST(Cli, PresetsAreListed) {
   EXPECT_EQ(r.code, 0);
   for (const char* p : {"thesis-sim1", "thesis-sim2", "thesis-experiment"})
     EXPECT_NE(r.out.find(p), std::string::npos) << p;
+  // The robots too, with n and the convention (issue 14 item 8).
+  EXPECT_NE(r.out.find("puma560-akb-3dof\tn = 3, convention = \"modified\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("puma560-std\tn = 6, convention = \"standard\""), std::string::npos) << r.out;
 }
 
 }  // namespace
