@@ -105,6 +105,59 @@ std::string JsonText(const nlohmann::json& v) {
   return "[" + s + "]";
 }
 
+
+// LaTeX's special characters escaped (text mode).
+std::string TexEscape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '\\': out += "\\textbackslash{}"; break;
+      case '~': out += "\\textasciitilde{}"; break;
+      case '^': out += "\\textasciicircum{}"; break;
+      case '&': case '%': case '$': case '#': case '_': case '{': case '}': out += '\\'; out += c; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+// summary.tex: the tables of summary.md, each as a LaTeX tabular (first column left, the
+// others right, \hline rules: no package needed), headings and text as comments above them.
+std::string MarkdownTablesToTex(const std::string& md) {
+  std::ostringstream tex;
+  tex << "% uvs report: the tables of summary.md as LaTeX tabulars (paste them into a table environment)\n";
+  std::istringstream in(md);
+  std::vector<std::vector<std::string>> rows;
+  auto flush = [&] {
+    if (rows.empty()) return;
+    tex << "\\begin{tabular}{l" << std::string(rows[0].size() - 1, 'r') << "}\n\\hline\n";
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      for (std::size_t c = 0; c < rows[r].size(); ++c) tex << (c ? " & " : "") << TexEscape(rows[r][c]);
+      tex << " \\\\\n" << (r == 0 ? "\\hline\n" : "");
+    }
+    tex << "\\hline\n\\end{tabular}\n\n";
+    rows.clear();
+  };
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("|", 0) != 0) {
+      flush();
+      if (!line.empty()) tex << "% " << line << "\n";
+      continue;
+    }
+    if (line.rfind("|---", 0) == 0) continue;
+    std::vector<std::string> cells;
+    std::istringstream cs(line.substr(1));
+    for (std::string cell; std::getline(cs, cell, '|');) {
+      const auto a = cell.find_first_not_of(' '), b = cell.find_last_not_of(' ');
+      cells.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
+    }
+    if (!rows.empty() && cells.size() != rows[0].size()) flush();
+    rows.push_back(cells);
+  }
+  flush();
+  return tex.str();
+}
+
 }  // namespace
 
 std::string HtmlEscape(const std::string& s) {
@@ -179,8 +232,28 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
   // ---- Figures (runs overlaid), written beside their data.
   figures = MakeFigures(runs, fig_dir, options);
 
-  // ---- Render every figure with gnuplot (the scripts stay in figures/ for re-rendering).
+  // ---- Render every figure with gnuplot (the scripts stay in figures/ for re-rendering); for
+  // papers also as PDF (NAME.pdf from NAME.pdf.gp), when this gnuplot has the pdfcairo terminal.
+  const bool pdf = options.render && options.pdf &&
+                   std::system((options.gnuplot + " -e 'set terminal pdfcairo' >/dev/null 2>&1").c_str()) == 0;
+  if (options.render && options.pdf && !pdf)
+    summary->warnings.push_back("no PDF figures: " + options.gnuplot + " has no pdfcairo terminal (only SVG)");
   for (const Figure& f : figures) {
+    if (pdf) {
+      const std::string gp = f.name + ".pdf.gp";
+      std::ofstream(fig_dir + "/" + gp)
+          << ScriptHead(f,
+                        "set terminal pdfcairo size " + std::to_string(options.width / 96.0) + "in," +
+                            std::to_string(options.height / 96.0) + "in noenhanced font 'sans,8'",
+                        f.name + ".pdf")
+          << f.script;
+      const std::string cmd = "cd '" + fig_dir + "' && " + options.gnuplot + " " + gp + " 2> " + f.name + ".log";
+      if (std::system(cmd.c_str()) != 0) {
+        summary->status = ReportStatus::kFailed;
+        summary->message = "gnuplot failed on " + gp + ": " + Slurp(fig_dir + "/" + f.name + ".log");
+        return;
+      }
+    }
     const std::string gp = f.name + ".gp";
     std::ofstream s(fig_dir + "/" + gp);
     s << ScriptHead(f,
@@ -319,6 +392,7 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
   html << "</body></html>\n";
   od.Write("index.html", html.str());
   od.Write("summary.md", md.str());
+  od.Write("summary.tex", MarkdownTablesToTex(md.str()));
   od.Commit();
   summary->status = ReportStatus::kSuccess;
   summary->message = "written";

@@ -1,4 +1,5 @@
-// uvs report: a self-contained convergence report (index.html + summary.md) of one or more
+// uvs report: a self-contained convergence report (index.html, summary.md and its tables as
+// LaTeX in summary.tex) of one or more
 // output folders of simulate / verify / identify / tune. It reads only what those wrote and
 // recomputes nothing; figures are gnuplot SVGs made from .dat/.gp files kept beside them in
 // REPORT_DIR/figures, so a user can restyle and re-render them.
@@ -16,6 +17,9 @@ struct ReportOptions {
   /// use it: a process per figure would make them a hundred times slower.
   bool render = true;
   int width = 720, height = 380;    ///< px of every figure
+  /// Also each figure as figures/NAME.pdf (gnuplot's pdfcairo terminal, the same size at 96 px
+  /// an inch), when this gnuplot has it; a warning otherwise.
+  bool pdf = true;
   bool force = false;               ///< replace whatever is at the output path (else only a uvs output)
   bool IsValid(std::string* why) const;
 };

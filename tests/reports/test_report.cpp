@@ -105,6 +105,30 @@ TEST_F(Report, PageIsSelfContainedAndItsNumbersAreTheRunsOwn) {
   EXPECT_NE(md.find("| lyapunov_identity | pass |"), std::string::npos);
 }
 
+// For papers (issue 14 item 4): each figure also as PDF when gnuplot has pdfcairo, and the
+// summary tables as LaTeX tabulars with the same numbers as summary.md.
+TEST_F(Report, PdfFiguresAndLatexTables) {
+  const bool pdfcairo = std::system("gnuplot -e 'set terminal pdfcairo' >/dev/null 2>&1") == 0;
+  for (const std::string& f : figures_) {
+    const std::string pdf = root_ + "/report/figures/" + f + ".pdf";
+    if (!pdfcairo) {
+      EXPECT_FALSE(fs::exists(pdf)) << f;
+      continue;
+    }
+    ASSERT_TRUE(fs::exists(pdf)) << f;
+    EXPECT_EQ(Slurp(pdf).rfind("%PDF-", 0), 0u) << f;
+    EXPECT_TRUE(fs::exists(root_ + "/report/figures/" + f + ".pdf.gp")) << f;
+  }
+  const std::string tex = Slurp(root_ + "/report/summary.tex");
+  EXPECT_NE(tex.find("\\begin{tabular}{lr}\n\\hline\nsimulation & value \\\\\n\\hline\n"), std::string::npos) << tex;
+  EXPECT_NE(tex.find("\\begin{tabular}{llrrr}"), std::string::npos) << tex;  // the verify checks
+  const std::string md = Slurp(root_ + "/report/summary.md");
+  const std::regex row(R"(\| final_error_px \| ([^ ]+) \|)");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(md, m, row));
+  EXPECT_NE(tex.find("final\\_error\\_px & " + m[1].str() + " \\\\"), std::string::npos) << tex;
+}
+
 TEST(ReportText, ScriptInAScenarioNameIsEscaped) {
   const std::string root = TempDir();
   const std::string dir = MakeRun(root, "evil", {"name=\"<script>alert(1)</script>\"", "sim.duration=1",
