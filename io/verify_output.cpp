@@ -35,6 +35,12 @@ nlohmann::json VerifyJson(const Scenario& s, const SimulationResult& sim, const 
                     {"band_px", JsonNumber(d.band_px)},
                     {"tail_decay_rate", JsonNumber(d.tail_decay_rate)},
                     {"remaining_time_s", Opt(d.remaining_time_s)},
+                    {"remaining_time_range_s", d.remaining_time_range_s
+                                                   ? nlohmann::json::array({JsonNumber(d.remaining_time_range_s->first),
+                                                                            JsonNumber(d.remaining_time_range_s->second)})
+                                                   : nlohmann::json()},
+                    {"tail_decay_rate_halves", nlohmann::json::array({JsonNumber(d.tail_decay_rate_first),
+                                                                      JsonNumber(d.tail_decay_rate_second)})},
                     {"tail_max_qdot", JsonNumber(d.tail_max_qdot)},
                     {"L_dxi_relative", JsonNumber(d.L_dxi_relative)},
                     {"theta_angle_deg_start", JsonNumber(d.theta_angle_deg_start)},

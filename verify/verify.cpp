@@ -370,22 +370,28 @@ void Verify(const VerifyOptions& options, const Scenario& s, const SimulationRes
   const double T = rows.back().t, t_tail = T - options.tail_fraction * (T - rows.front().t);
   std::size_t k0 = 0;
   while (k0 + 1 < rows.size() && rows[k0].t < t_tail) ++k0;
-  {
-    // Least-squares slope of log(error) over the window.
+  // Least-squares decay rate of log(error) over rows [a, b) (1/s; 0 when undefined).
+  const auto decay_rate = [&](std::size_t a, std::size_t b) {
     double st = 0, sy = 0, stt = 0, sty = 0;
     int m = 0;
-    for (std::size_t k = k0; k < rows.size(); ++k) {
+    for (std::size_t k = a; k < b; ++k) {
       const double y = std::log(std::max(pw[k].error_px, 1e-300));
       st += rows[k].t;
       sy += y;
       stt += rows[k].t * rows[k].t;
       sty += rows[k].t * y;
       ++m;
-      d.tail_max_qdot = std::max(d.tail_max_qdot, rows[k].dq.norm());
     }
     const double den = m * stt - st * st;
-    d.tail_decay_rate = (m > 1 && den > 0) ? -(m * sty - st * sy) / den : 0.0;
-  }
+    return (m > 1 && den > 0) ? -(m * sty - st * sy) / den : 0.0;
+  };
+  for (std::size_t k = k0; k < rows.size(); ++k) d.tail_max_qdot = std::max(d.tail_max_qdot, rows[k].dq.norm());
+  d.tail_decay_rate = decay_rate(k0, rows.size());
+  // The window's two halves: an exponential tail has one rate in both.
+  std::size_t k_mid = k0;
+  while (k_mid + 1 < rows.size() && rows[k_mid].t < 0.5 * (rows[k0].t + T)) ++k_mid;
+  d.tail_decay_rate_first = decay_rate(k0, k_mid);
+  d.tail_decay_rate_second = decay_rate(k_mid, rows.size());
   d.L_dxi_relative = pw.back().L_dxi_rel;
   const double decrease = (pw[k0].error_px - pw.back().error_px) / std::max(pw[k0].error_px, 1e-300);
   const bool at_rest = d.tail_max_qdot < options.stall_velocity;
@@ -403,9 +409,24 @@ void Verify(const VerifyOptions& options, const Scenario& s, const SimulationRes
                                    : "at rest with the error above the band") + numbers;
   } else if (falling) {
     d.state = "converging";
-    d.remaining_time_s = std::log(d.final_error_px / d.band_px) / d.tail_decay_rate;
-    d.note = "the error fell by " + Fmt(100 * decrease, 3) + " % over the end window; at that rate the band is " +
-             Fmt(*d.remaining_time_s, 3) + " s away" + numbers;
+    // The forecast extrapolates the fitted exponential; only when the tail is one (both halves'
+    // rates within a factor kExponentialRatio), with the halves' rates as its range. A slowing
+    // decay (thesis-sim2 at 20 s: "115 s away", still 1.12 px at 200 s) gets none.
+    const double r1 = d.tail_decay_rate_first, r2 = d.tail_decay_rate_second;
+    const std::string fell = "the error fell by " + Fmt(100 * decrease, 3) + " % over the last " +
+                             Fmt(T - rows[k0].t, 3) + " s";
+    const std::string rates = " (decay rate " + Fmt(r1, 3) + " /s in the first half of that window, " + Fmt(r2, 3) +
+                              " /s in the second)";
+    if (r1 > 0 && r2 > 0 && std::max(r1, r2) <= kExponentialRatio * std::min(r1, r2)) {
+      const double ln = std::log(d.final_error_px / d.band_px);
+      d.remaining_time_s = ln / d.tail_decay_rate;
+      d.remaining_time_range_s = {ln / std::max(r1, r2), ln / std::min(r1, r2)};
+      d.note = fell + ", exponentially" + rates + "; extrapolated, the band is " + Fmt(*d.remaining_time_s, 3) +
+               " s away (" + Fmt(d.remaining_time_range_s->first, 3) + " to " + Fmt(d.remaining_time_range_s->second, 3) +
+               " s at the halves' rates)" + numbers;
+    } else {
+      d.note = fell + ", but not exponentially" + rates + ": no forecast of when it reaches the band" + numbers;
+    }
   } else {
     d.state = "stalled";
     d.note = "moving but the error does not fall" + numbers;

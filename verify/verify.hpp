@@ -6,6 +6,7 @@
 #pragma once
 
 #include <optional>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -54,12 +55,21 @@ struct Check {
   std::string note;  ///< why not applicable, or what the value means
 };
 
+/// Diagnosis::remaining_time_s: the two halves of the end window decay at rates within this
+/// factor of each other, or the tail is not taken for an exponential.
+constexpr double kExponentialRatio = 2.0;
+
 struct Diagnosis {
   std::string state = "not run";  ///< "converged" | "converging" | "stalled"
   std::string note;
   double final_error_px = 0.0, band_px = 0.0;
   double tail_decay_rate = 0.0;   ///< 1/s, fitted to log(error) over the end window
-  std::optional<double> remaining_time_s;  ///< converging: time to the band at that rate
+  double tail_decay_rate_first = 0.0, tail_decay_rate_second = 0.0;  ///< 1/s, the same over its two halves
+  /// converging with an exponential tail (the halves' rates within a factor
+  /// kExponentialRatio): time to the band at the window's rate, and at the halves' rates
+  /// (the range); none when the decay is not exponential (a slowing creep).
+  std::optional<double> remaining_time_s;
+  std::optional<std::pair<double, double>> remaining_time_range_s;
   double tail_max_qdot = 0.0;     ///< rad/s
   double L_dxi_relative = 0.0;    ///< |L-hat dxi| / (|L-hat| |dxi|) at the end
   double theta_angle_deg_start = 0.0, theta_angle_deg_end = 0.0;
