@@ -76,6 +76,21 @@ TEST(Cli, HelpShowsEveryDefault) {
   EXPECT_NE(v.out.find("certificate: not computed (not asked for)"), std::string::npos) << v.out;
 }
 
+// README "Your first scenario" shows examples/first-scenario.toml verbatim, and it runs to
+// the band as the README says (issue 14 item 14).
+TEST(Cli, FirstScenarioOfTheReadmeRuns) {
+  const std::string file = std::string(UVS_SOURCE_DIR) + "/examples/first-scenario.toml";
+  const std::string text = Slurp(file);
+  ASSERT_FALSE(text.empty());
+  EXPECT_NE(Slurp(std::string(UVS_SOURCE_DIR) + "/README.md").find("```toml\n" + text + "```"), std::string::npos);
+  const std::string dir = TempDir();
+  const CommandResult r = Uvs("simulate " + file + " -o " + dir + "/first --verify");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json summary = nlohmann::json::parse(Slurp(dir + "/first/summary.json"));
+  EXPECT_EQ(summary["status"], "converged") << summary.dump();
+  EXPECT_NE(r.err.find("estimate.R replaced by the nearest rotation"), std::string::npos) << r.err;
+}
+
 TEST(Cli, ModelPrintsThesisInitialPixels) {
   const CommandResult r = Uvs("model --preset thesis-sim1");
   ASSERT_EQ(r.code, 0) << r.err;
