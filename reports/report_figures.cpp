@@ -7,6 +7,7 @@
 // margin is computed from its width), so it never shrinks the plot area; two-axis figures are
 // two panels instead of a right-hand axis.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -297,7 +298,7 @@ std::vector<Figure> MakeFigures(const std::vector<Run>& runs, const std::string&
     // Image error: max_i |dxi_i| (the band's measure) and each point's |dxi_i|, on a log scale.
     std::vector<std::pair<int, int>> e;
     for (int i = 1; i <= p; ++i) e.push_back({tr.Column("eu" + std::to_string(i)), tr.Column("ev" + std::to_string(i))});
-    const auto norm = [e](const std::vector<double>& row, std::size_t i) {
+    const auto norm = [e](const std::vector<double>& row, std::size_t i) -> double {
       const auto [cu, cv] = e[i];
       if (cu < 0 || cv < 0 || cu >= static_cast<int>(row.size()) || cv >= static_cast<int>(row.size())) return NAN;
       return std::hypot(row[cu], row[cv]);

@@ -420,7 +420,7 @@ void Verify(const VerifyOptions& options, const Scenario& s, const SimulationRes
     if (r1 > 0 && r2 > 0 && std::max(r1, r2) <= kExponentialRatio * std::min(r1, r2)) {
       const double ln = std::log(d.final_error_px / d.band_px);
       d.remaining_time_s = ln / d.tail_decay_rate;
-      d.remaining_time_range_s = {ln / std::max(r1, r2), ln / std::min(r1, r2)};
+      d.remaining_time_range_s = std::make_pair(ln / std::max(r1, r2), ln / std::min(r1, r2));
       d.note = fell + ", exponentially" + rates + "; extrapolated, the band is " + Fmt(*d.remaining_time_s, 3) +
                " s away (" + Fmt(d.remaining_time_range_s->first, 3) + " to " + Fmt(d.remaining_time_range_s->second, 3) +
                " s at the halves' rates)" + numbers;

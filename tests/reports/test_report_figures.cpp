@@ -3,6 +3,7 @@
 // draw what a paper needs (item 3): the image error's norm on a log axis with the band, V split
 // into its terms, no legend entry without a curve, points thinned to what the pixels show.
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "io/csv_io.hpp"
 #include "io/scenario_io.hpp"
 #include "io/sim_output.hpp"
 #include "io/verify_output.hpp"
