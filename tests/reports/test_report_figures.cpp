@@ -130,8 +130,9 @@ TEST_F(Figures, ReadableWithOneToSixRunsOverlaid) {
       EXPECT_EQ(Overlaps(boxes), "");
       // One legend entry per run and per quantity, not per run x quantity.
       const std::string gp = Slurp(fig + "/" + name + ".gp");
-      const std::ptrdiff_t entries = std::distance(std::sregex_iterator(gp.begin(), gp.end(), std::regex("keyentry")),
-                                                   std::sregex_iterator());
+      static const std::regex keyentry("keyentry");
+      const std::ptrdiff_t entries =
+          std::distance(std::sregex_iterator(gp.begin(), gp.end(), keyentry), std::sregex_iterator());
       EXPECT_LE(entries, runs > 1 ? runs + 6 : 0);
     }
   }
