@@ -546,8 +546,13 @@ int main(int argc, char** argv) {
   identify->add_flag("--allow-rank-deficient", id.options.allow_rank_deficient,
                      "go on when rank Y < 11 (exit code 0 instead of 4)");
   identify->add_flag("--skip-bad-rows", id.read.skip_bad_rows, "skip, count and list bad rows");
-  identify->add_option("--delimiter", id.delimiter, "the log's field separator: one character, or tab")
-      ->check(CLI::IsMember({",", ";", "tab", "|", " "}));
+  identify->add_option("--delimiter", id.delimiter, "the log's field separator: , ; | or tab")
+      ->type_name("SEP")
+      ->check(CLI::Validator(
+          [](std::string& t) {
+            return t == "," || t == ";" || t == "|" || t == "tab" ? std::string() : "expected , ; | or tab, found " + t;
+          },
+          ""));
   identify->add_option("--compare", id.compare, "a simulation output folder: its theta-hat(T) beside the offline one");
   identify->add_option("--threads", id.options.num_threads, "Ceres threads (default: all cores)")->check(CLI::PositiveNumber);
 
@@ -614,7 +619,7 @@ int main(int argc, char** argv) {
   // An option without a value of its own (an empty text or list) says so in --help.
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
     for (CLI::Option* opt : sub->get_options())
-      if (opt->get_type_size() != 0 && !opt->get_positional() && !opt->get_required() &&
+      if (opt->get_expected_max() != 0 && !opt->get_required() &&  // not a flag (they take no value)
           (opt->get_default_str().empty() || opt->get_default_str() == "[]"))
         opt->default_str("none");
 

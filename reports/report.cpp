@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <fstream>
@@ -130,7 +131,19 @@ std::string MarkdownTablesToTex(const std::string& md) {
   std::vector<std::vector<std::string>> rows;
   auto flush = [&] {
     if (rows.empty()) return;
-    tex << "\\begin{tabular}{l" << std::string(rows[0].size() - 1, 'r') << "}\n\\hline\n";
+    // A column of mostly numbers is right-aligned, one of words left-aligned.
+    std::string align;
+    for (std::size_t c = 0; c < rows[0].size(); ++c) {
+      int numbers = 0, words = 0;
+      for (std::size_t r = 1; r < rows.size(); ++r) {
+        if (c >= rows[r].size() || rows[r][c].empty() || rows[r][c] == "\u2014") continue;
+        char* end = nullptr;
+        std::strtod(rows[r][c].c_str(), &end);
+        (*end == '\0' ? numbers : words) += 1;
+      }
+      align += c > 0 && numbers > words ? 'r' : 'l';
+    }
+    tex << "\\begin{tabular}{" << align << "}\n\\hline\n";
     for (std::size_t r = 0; r < rows.size(); ++r) {
       for (std::size_t c = 0; c < rows[r].size(); ++c) tex << (c ? " & " : "") << TexEscape(rows[r][c]);
       tex << " \\\\\n" << (r == 0 ? "\\hline\n" : "");

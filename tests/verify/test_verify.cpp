@@ -137,6 +137,33 @@ TEST(Verify, DiagnosisTellsConvergedConvergingAndStalledApart) {
   }
 }
 
+// The forecast (issue 14 item 7: "the band is 115 s away", still 1.12 px at 200 s): given only
+// for an exponential tail, and then its range holds the time the longer run takes; otherwise
+// none, and the note says why. thesis-sim2 reaches the band at 61.96 s.
+TEST(Verify, ForecastOnlyForAnExponentialTailAndItsRangeHolds) {
+  const Scenario longer = LoadScenarioPreset("thesis-sim2");
+  const SimulationResult full = Simulated(longer);
+  ASSERT_TRUE(full.summary.convergence_time_s);
+  for (double T : {20.0, 40.0}) {
+    SCOPED_TRACE("stopped at " + std::to_string(T) + " s");
+    const Scenario s = LoadScenarioPreset("thesis-sim2", {"sim.duration=" + std::to_string(T)});
+    const Diagnosis d = Verified(s, Simulated(s)).diagnosis;
+    ASSERT_EQ(d.state, "converging") << d.note;
+    const double truth = *full.summary.convergence_time_s - T;
+    if (d.remaining_time_s) {
+      ASSERT_TRUE(d.remaining_time_range_s);
+      EXPECT_LE(d.remaining_time_range_s->first, truth) << d.note;
+      EXPECT_GE(d.remaining_time_range_s->second, truth) << d.note;
+      EXPECT_LE(std::max(d.tail_decay_rate_first, d.tail_decay_rate_second),
+                kExponentialRatio * std::min(d.tail_decay_rate_first, d.tail_decay_rate_second));
+    } else {
+      EXPECT_NE(d.note.find("not exponentially"), std::string::npos) << d.note;
+      EXPECT_GT(std::max(d.tail_decay_rate_first, d.tail_decay_rate_second),
+                kExponentialRatio * std::min(d.tail_decay_rate_first, d.tail_decay_rate_second));
+    }
+  }
+}
+
 TEST(Verify, SampledRunsReportTheIdentityAsFactsUnlessStrict) {
   const Scenario s = LoadScenarioPreset("thesis-sim2", {"sim.mode=sampled", "sim.sample_period=0.01", "sim.duration=5"});
   const SimulationResult r = Simulated(s);
