@@ -123,7 +123,7 @@ bool WriteDat(const std::string& path, const CsvTable& t, const std::vector<std:
 // One panel's curves (see the file comment for colours, dashes and the legend).
 class Overlay {
  public:
-  Overlay(int runs, std::vector<std::string> labels) : runs_(runs), labels_(std::move(labels)) {}
+  explicit Overlay(std::vector<std::string> labels) : labels_(std::move(labels)) {}
   /// `source`: a gnuplot data source and its columns, "'f.dat' using 1:2".
   void Add(int run, const std::string& quantity, const std::string& source, double lw = 1.0) {
     int q = static_cast<int>(std::find(quantities_.begin(), quantities_.end(), quantity) - quantities_.begin());
@@ -142,7 +142,8 @@ class Overlay {
                          " notitle");
   }
   bool empty() const { return curves_.empty(); }
-  bool multi() const { return runs_ > 1; }
+  /// Several runs drawn in this panel (not merely in the report: a verify folder has no curve here).
+  bool multi() const { return used_runs_.size() > 1; }
 
   /// The legend's entries, as Plot(true) writes them.
   std::vector<std::string> KeyEntries() const {
@@ -187,7 +188,6 @@ class Overlay {
     std::string source;
     double lw;
   };
-  int runs_;
   std::vector<std::string> labels_, quantities_, entries_, constants_;
   std::vector<Curve> curves_;
   std::set<int> used_runs_;
@@ -272,11 +272,10 @@ std::vector<Figure> MakeFigures(const std::vector<Run>& runs, const std::string&
   std::vector<Figure> figures;
   std::vector<std::string> labels;
   for (const Run& r : runs) labels.push_back(r.label);
-  const int nruns = static_cast<int>(runs.size());
   const std::size_t max_rows = 2 * static_cast<std::size_t>(o.width);  // two rows per pixel column
   auto dat = [](const std::string& fig, std::size_t k) { return fig + "_" + std::to_string(k) + ".dat"; };
   auto file = [&](const std::string& name) { return fig_dir + "/" + name; };
-  auto overlay = [&] { return Overlay(nruns, labels); };
+  auto overlay = [&] { return Overlay(labels); };
 
   Panel vel{"qdot [rad/s]", false, "", overlay()}, err{"|xi_i - xi_d,i| [px]", true, "", overlay()},
       par{"estimated - true [px]", false, "", overlay()}, ang{"angle(theta-hat, theta) [deg]", false, "", overlay()},

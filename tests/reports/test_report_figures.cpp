@@ -42,7 +42,7 @@ struct Box {
 // Every unrotated text of a gnuplot SVG, as a box.
 std::vector<Box> TextBoxes(const std::string& svg) {
   static const std::regex text(
-      R"re(<g transform="translate\(([-0-9.]+),([-0-9.]+)\)"[^>]*font-size="([0-9.]+)"[^>]*text-anchor="(\w+)"\s*>\s*<text><tspan[^>]*>([^<]*)</tspan>)re");
+      R"re(<g transform="translate\(([-0-9.]+),([-0-9.]+)\)"[^>]*font-size="([0-9.]+)"[^>]*text-anchor="(\w+)"\s*>\s*<text>(?:<tspan[^>]*>)?([^<]*)<)re");
   std::vector<Box> boxes;
   for (std::sregex_iterator it(svg.begin(), svg.end(), text), end; it != end; ++it) {
     const double x = std::stod((*it)[1]), y = std::stod((*it)[2]), size = std::stod((*it)[3]);
