@@ -278,7 +278,7 @@ class Reader {
       Fail(n, key,
            "with " + section + ".orthonormalize, a matrix within |R - nearest rotation|_F <= " +
                Num(kMaxOrthonormalizeDistance) + " (a rotation rounded to 1-2 digits; the thesis's printed R is 0.127 away)",
-           "|R - nearest|_F = " + Num(distance) + " (" + found + "): this is not a rounded rotation");
+           "|R - nearest|_F = " + Num(distance) + ": not a rounded rotation (" + found + ")");
     warnings->push_back(line + key + " replaced by the nearest rotation (" + found + ", |R - nearest|_F = " +
                         Num(distance) + ")");
     return Rn;

@@ -52,7 +52,7 @@ TEST(Log, BadLogsNameTheLine) {
   const std::vector<BadLog> cases = {
       {"missing column", "t,q1,u1\n0,0,1\n", 1, "column 'v1'"},
       {"non-finite", Good(3) + "0.5,nan,300,200,x\n", 5, "key 'q1': expected a finite number, found \"nan\""},
-      {"inf", Good(2) + "0.5,0.1,inf,200,x\n", 4, "column 'u1'"},
+      {"inf", Good(2) + "0.5,0.1,inf,200,x\n", 4, "key 'u1'"},
       {"not a number", Good(2) + "0.5,abc,300,200,x\n", 4, "found \"abc\""},
       {"empty field", Good(2) + "0.5,,300,200,x\n", 4, "key 'q1': expected a finite number, found an empty field"},
       {"too few fields", Good(2) + "0.5,0.1,300\n", 4, "expected 5 fields, as the header, found 3 fields"},

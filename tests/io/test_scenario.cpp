@@ -96,9 +96,15 @@ TEST(Presets, ResolvedTomlReadsBackToTheSameScenario) {
 // the shortest numbers that read back exactly; Kp and Kv in the shape given; desired pixels as
 // pixels. It parses back to the same scenario, and writes again to the same text.
 TEST(Presets, WrittenAsGivenKeepsTheUsersForm) {
-  const Scenario a = LoadScenarioPreset(
-      "thesis-sim1", {"gains.K1=0.03", "gains.Kv=[2.0, 2.5, 3.0]",
-                      "task.desired_pixels=[[300.42, 346.14], [306.19, 360.28], [295.0, 329.1]]"});
+  std::string user;
+  for (const PresetInfo& p : ScenarioPresets())
+    if (p.name == "thesis-sim1") user = p.text;
+  const auto dq = user.find("desired_q = ");
+  ASSERT_NE(dq, std::string::npos);
+  user.erase(dq, user.find('\n', dq) + 1 - dq);  // the target as pixels instead
+  const Scenario a = ParseScenario(user, "user.toml",
+                                   {"gains.K1=0.03", "gains.Kv=[2.0, 2.5, 3.0]",
+                                    "task.desired_pixels=[[300.42, 346.14], [306.19, 360.28], [295.0, 329.1]]"});
   TomlForm form;
   form.as_given = true;
   const std::string text = ScenarioToToml(a, form);

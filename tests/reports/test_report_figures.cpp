@@ -79,7 +79,10 @@ double PlotShare(const std::string& figures, const std::string& name) {
   std::istringstream in(Slurp(figures + "/" + name + ".area"));
   double x0 = 0, x1 = 0, y0 = 0, y1 = 0, xs = 1, ys = 1;
   in >> x0 >> x1 >> y0 >> y1 >> xs >> ys;
-  return panels * (x1 - x0) * (y1 - y0) / (xs * ys);
+  // GPVAL_TERM_XMIN.. are in px, GPVAL_TERM_XSIZE, YSIZE in the SVG terminal's 1/100 px.
+  const ReportOptions o;
+  EXPECT_NEAR(xs / ys, double(o.width) / o.height, 1e-9);
+  return panels * (x1 - x0) * (y1 - y0) / (double(o.width) * o.height);
 }
 
 class Figures : public ::testing::Test {
@@ -194,7 +197,7 @@ TEST_F(Figures, NoLegendEntryWithoutACurveAndPointsThinnedToThePixels) {
     std::istringstream(line) >> t >> tau1;
     drawn_max = std::max(drawn_max, std::abs(tau1));
   }
-  EXPECT_DOUBLE_EQ(drawn_max, file_max);
+  EXPECT_NEAR(drawn_max, file_max, 1e-9 * file_max);  // the .dat has 10 digits
 }
 
 }  // namespace
