@@ -204,7 +204,7 @@ struct Panel {
 double KeyWidth(const std::vector<std::string>& entries) {
   std::size_t chars = 0;
   for (const std::string& e : entries) chars = std::max(chars, e.size());
-  return entries.empty() ? 0.0 : 52.0 + 6.0 * chars;
+  return entries.empty() ? 0.0 : 60.0 + 6.2 * chars;
 }
 
 // The script of a figure of one or more panels stacked, sharing the abscissa; the legend of
@@ -213,7 +213,7 @@ std::string Compose(const std::string& title, const std::string& xlabel, const s
                     const ReportOptions& o) {
   const std::vector<std::string> entries = panels.front().overlay.KeyEntries();
   const double key_px = KeyWidth(entries);
-  const double right = std::max(0.55, 1.0 - (key_px + 14.0) / o.width);
+  const double right = std::max(0.55, 1.0 - (key_px + 20.0) / o.width);
   std::string s = "set rmargin at screen " + Number(right) + "\n";
   if (!entries.empty())
     s += "set key at screen " + Number(right + 8.0 / o.width) +
@@ -399,8 +399,7 @@ std::vector<Figure> MakeFigures(const std::vector<Run>& runs, const std::string&
                return cvd >= 0 && cvd < static_cast<int>(row.size()) ? -row[cvd] : NAN;
              }};
     if (WriteDat(file(dat("lyapunov", k)), tr, {"t", "V"}, extra, max_rows)) {
-      const char* ln[] = {"V", "kinetic 1/2 qdot'H qdot", "image 1/2 sum z dxi'Kp dxi", "parameter K1/2 |theta - theta_hat|^2",
-                          "-dV/dt expected"};
+      const char* ln[] = {"V", "kinetic term", "image term", "parameter term", "-dV/dt expected"};
       for (int c = 0; c < 5; ++c) lyap.overlay.Add(run, ln[c], Using(dat("lyapunov", k), 1, c + 2), c == 0 ? 2.0 : 1.0);
     }
 
@@ -456,8 +455,8 @@ std::vector<Figure> MakeFigures(const std::vector<Run>& runs, const std::string&
     figures.push_back({"parameter_errors", "Errors of the estimated camera parameters",
                        Compose("Errors of the estimated camera parameters", "t [s]", {par, ang}, o)});
     figures.push_back({"image_paths", "Feature paths on the image plane", path_script});
-    figures.push_back({"lyapunov", "Lyapunov function, its terms and its decrease",
-                       Compose("Lyapunov function, its terms and its decrease", "t [s]", {lyap}, o)});
+    const std::string lt = "V = 1/2 qdot'H qdot + 1/2 sum z dxi'Kp dxi + K1/2 |theta - theta_hat|^2, and -dV/dt";
+    figures.push_back({"lyapunov", lt, Compose(lt, "t [s]", {lyap}, o)});
     figures.push_back({"torques", "Joint torques", Compose("Joint torques", "t [s]", {tq}, o)});
   }
 
