@@ -130,7 +130,7 @@ std::string CameraYaml(const CameraDecomposition& cam, int width, int height) {
   if (width > 0 && height > 0)
     os << "image_width: " << width << "\nimage_height: " << height << "\n";
   else  // ROS's reader needs them: said here rather than guessed from the pixels' extent
-    os << "# image_width, image_height: not written, the scenario has no camera.image_size (add it to have them)\n";
+    os << "# the image size is not written: the scenario has no camera.image_size (add it to have it here)\n";
   os << "camera_name: uvs_identified\n"
      << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [" << Num(k.au) << ", " << Num(k.skew) << ", "
      << Num(k.u0) << ", 0, " << Num(k.av) << ", " << Num(k.v0) << ", 0, 0, 1]\n"

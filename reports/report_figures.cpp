@@ -44,7 +44,7 @@ std::string Dash(int k) {
   return d[k % 8];
 }
 
-constexpr std::size_t kMaxLabelChars = 30;  // a legend entry; longer run labels are cut
+constexpr std::size_t kMaxLabelChars = 28;  // a legend entry; longer run labels are cut
 std::string ShortLabel(const std::string& s) {
   return s.size() <= kMaxLabelChars ? s : s.substr(0, kMaxLabelChars - 3) + "...";
 }
@@ -222,7 +222,7 @@ std::string Compose(const std::string& title, const std::string& xlabel, const s
     s += "unset key\n";
   const std::size_t n = panels.size();
   if (n > 1) s += "unset title\nset multiplot title " + Quote(title) + "\nset lmargin at screen 0.12\n";
-  const double top = 0.88, bottom = 50.0 / o.height, gap = 28.0 / o.height;
+  const double top = 0.89, bottom = 50.0 / o.height, gap = 24.0 / o.height;
   const double h = (top - bottom - gap * (n - 1)) / n;
   for (std::size_t i = 0; i < n; ++i) {
     const Panel& p = panels[i];

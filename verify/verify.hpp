@@ -57,7 +57,8 @@ struct Check {
 
 /// Diagnosis::remaining_time_s: the two halves of the end window decay at rates within this
 /// factor of each other, or the tail is not taken for an exponential.
-constexpr double kExponentialRatio = 2.0;
+// (2 let thesis-sim2 at 20 s, rates 0.27 and 0.18 /s, forecast 1.7 s for a band 42 s away.)
+constexpr double kExponentialRatio = 1.25;
 
 struct Diagnosis {
   std::string state = "not run";  ///< "converged" | "converging" | "stalled"
@@ -66,7 +67,7 @@ struct Diagnosis {
   double tail_decay_rate = 0.0;   ///< 1/s, fitted to log(error) over the end window
   double tail_decay_rate_first = 0.0, tail_decay_rate_second = 0.0;  ///< 1/s, the same over its two halves
   /// converging with an exponential tail (the halves' rates within a factor
-  /// kExponentialRatio): time to the band at the window's rate, and at the halves' rates
+  /// kExponentialRatio of each other): time to the band at the window's rate, and at the halves' rates
   /// (the range); none when the decay is not exponential (a slowing creep).
   std::optional<double> remaining_time_s;
   std::optional<std::pair<double, double>> remaining_time_range_s;

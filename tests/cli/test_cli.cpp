@@ -47,7 +47,7 @@ TEST(Cli, HelpAndVersion) {
 // Every option that takes a value shows its default in --help ("--margin FLOAT=0"), and
 // --no-certificate is a plain flag (issue 14 item 13: it printed as "--no-certificate{false}").
 TEST(Cli, HelpShowsEveryDefault) {
-  const std::regex takes_value(R"(^\s+(-\w, )?--[\w-]+ [A-Z][A-Z0-9,.=]*)");
+  const std::regex takes_value(R"(^\s+(-\w,)?--[\w-]+ [A-Z][A-Z0-9,.=]*)");
   for (const char* verb : {"model", "simulate", "identify", "verify", "tune", "report"}) {
     const CommandResult h = Uvs(std::string(verb) + " --help");
     ASSERT_EQ(h.code, 0) << verb;
@@ -68,7 +68,7 @@ TEST(Cli, HelpShowsEveryDefault) {
   EXPECT_NE(tune.find("--max-evals INT=200"), std::string::npos) << tune;
   EXPECT_NE(tune.find("--decades NUMBER=1.5"), std::string::npos) << tune;
   const std::string verify = Uvs("verify --help").out;
-  EXPECT_NE(verify.find("--certificate-budget FLOAT=10"), std::string::npos) << verify;
+  EXPECT_NE(verify.find("--certificate-budget FLOAT:FINITE=10"), std::string::npos) << verify;
   EXPECT_NE(verify.find("--no-certificate "), std::string::npos) << verify;
   // The plain flag still skips the certificate.
   const CommandResult v = Uvs("verify --preset thesis-sim2 --set sim.duration=1 --set 'camera.image_size=[800, 1000]' "
