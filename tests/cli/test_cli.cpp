@@ -355,6 +355,11 @@ TEST(CliTune, WritesItsFilesAndResumesAKilledRun) {
     EXPECT_NE(ja.find(key), std::string::npos) << key;
   const std::string ev = Slurp(dir + "/a/evaluations.csv");
   EXPECT_EQ(ev.rfind("index,stage,x1,x2,x3,x4,objective,plain_objective,violation,feasible,time_1,wall_s\n", 0), 0u);
+  // tuned.toml keeps the user's form (issue 14 item 6): the preset named, scalar gains as numbers.
+  const std::string tuned_text = Slurp(dir + "/a/tuned.toml");
+  EXPECT_NE(tuned_text.find("preset = \"puma560-akb-3dof\""), std::string::npos) << tuned_text;
+  EXPECT_EQ(tuned_text.find("[[robot.links]]"), std::string::npos) << tuned_text;
+  EXPECT_TRUE(std::regex_search(tuned_text, std::regex("\nKp = [0-9.e+-]+\n"))) << tuned_text;
   // tuned.toml runs as a scenario over the horizon and reproduces the reported convergence time.
   ASSERT_EQ(Uvs("simulate " + dir + "/a/tuned.toml -o " + dir + "/check").code, 0);
   const nlohmann::json tuned = nlohmann::json::parse(Slurp(dir + "/a/tune.json"));

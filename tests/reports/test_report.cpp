@@ -266,6 +266,11 @@ TEST(ReportText, TuningShowsGainsWarningsAndTheObjective) {
   for (const std::string& w : rs.warnings) warned = warned || w.find("holds the target") != std::string::npos;
   EXPECT_TRUE(warned);
   EXPECT_TRUE(fs::exists(root + "/report/figures/tune_objective_0.svg"));
+  // Penalties are not times: their own panel and axis (issue 14 item 5).
+  const std::string gp = Slurp(root + "/report/figures/tune_objective_0.gp");
+  EXPECT_NE(gp.find("set ylabel 'penalty (not a time)'"), std::string::npos) << gp;
+  // (a convergence-time panel only when some point was feasible: here the torque limits
+  // below the holding torque leave none)
   const std::string md = Slurp(root + "/report/summary.md");
   EXPECT_NE(md.find("| Kv | 1 | ["), std::string::npos) << md;  // the start, 1 I, is a number
   EXPECT_NE(md.find("| convergence time (s) |"), std::string::npos) << md;
