@@ -287,29 +287,11 @@ void ApplyTuneOption(const uvs::TuneField& f, const std::string& text, const std
   if (!uvs::SetTuneOption(f, text, o, &expected)) throw uvs::InputError(where, 0, "", expected, '"' + text + '"');
 }
 
-// A tune_options.json value as the text SetTuneOption reads (a [tune] value); "" for null.
-std::string TuneOptionText(const uvs::TuneField& f, const nlohmann::json& v) {
-  if (v.is_null()) return "";
-  if (v.is_string()) return v.get<std::string>();
-  if (f.kind == uvs::TuneField::kFix) {
-    std::string text;
-    for (const auto& [gain, value] : v.items()) text += (text.empty() ? "" : ",") + gain + "=" + value.dump();
-    return text;
-  }
-  return v.dump();
-}
-
 // Options from the stored run (a --resume DIR given alone), then the first scenario's [tune]
 // table, then the flags (which win).
 uvs::TuneOptions TuneOptionsFrom(const TuneArgs& a, const uvs::Scenario& s, const nlohmann::json* stored = nullptr) {
   uvs::TuneOptions o;
-  if (stored)
-    for (const uvs::TuneField& f : uvs::TuneFields()) {
-      const nlohmann::json& options = (*stored)["options"];
-      if (!options.is_object() || !options.contains(f.key)) continue;
-      const std::string text = TuneOptionText(f, options[f.key]);
-      if (!text.empty() && text != "{}" && text != "[]") ApplyTuneOption(f, text, "tune_options.json: " + std::string(f.key), &o);
-    }
+  if (stored) uvs::ApplyTuneRunOptions(*stored, a.resume + "/tune_options.json", &o);
   for (const auto& [key, text] : s.tune) {
     const uvs::TuneField* f = uvs::FindTuneField(key);
     if (!f) throw uvs::InputError(s.name, 0, "tune." + key, "a key of uvs::TuneFields()", "an unknown key");
@@ -372,24 +354,6 @@ void PrepareTuneFolder(const TuneArgs& a, const std::string& dir, const nlohmann
   uvs::WriteFileAtomic(options_path, uvs::JsonFileText(run));
 }
 
-// --resume DIR without scenarios: the run's tune_options.json (its options and its resolved
-// scenarios) says what to resume.
-nlohmann::json StoredTuneRun(const std::string& dir) {
-  const std::string path = dir + "/tune_options.json";
-  if (!std::filesystem::exists(path))
-    throw uvs::InputError("--resume " + dir, 0, "", "a tune folder with tune_options.json (or the scenarios on the command line)",
-                          "no tune_options.json");
-  nlohmann::json stored;
-  try {
-    stored = nlohmann::json::parse(Slurp(path));
-  } catch (const std::exception& e) {
-    throw uvs::InputError(path, 0, "", "a JSON file", e.what());
-  }
-  if (!stored.is_object() || !stored["scenarios"].is_array() || stored["scenarios"].empty())
-    throw uvs::InputError(path, 0, "scenarios", "the scenarios the run was started with", "none");
-  return stored;
-}
-
 int RunTune(const TuneArgs& a) {
   if (!a.resume.empty() && !a.out.empty())
     throw uvs::InputError("uvs tune", 0, "", "-o DIR or --resume DIR", "both");
@@ -397,14 +361,9 @@ int RunTune(const TuneArgs& a) {
   for (const std::string& f : a.files) scenarios.push_back(uvs::LoadScenarioFile(f, a.overrides));
   for (const std::string& p : a.presets) scenarios.push_back(uvs::LoadScenarioPreset(p, a.overrides));
   std::optional<nlohmann::json> stored;
-  if (scenarios.empty() && !a.resume.empty()) {
-    stored = StoredTuneRun(a.resume);
-    int k = 0;
-    for (const nlohmann::json& text : stored->at("scenarios")) {
-      if (!text.is_string()) throw uvs::InputError(a.resume + "/tune_options.json", 0, "scenarios", "TOML texts", text.dump());
-      scenarios.push_back(uvs::ParseScenario(text.get<std::string>(),
-                                             a.resume + "/tune_options.json scenario " + std::to_string(++k), a.overrides));
-    }
+  if (scenarios.empty() && !a.resume.empty()) {  // --resume DIR alone: what DIR's run started with
+    stored = uvs::ReadTuneRun(a.resume);
+    scenarios = uvs::TuneRunScenarios(*stored, a.resume + "/tune_options.json", a.overrides);
   }
   if (scenarios.empty()) throw uvs::InputError("uvs tune", 0, "", "at least one scenario or --preset", "none");
   for (const uvs::Scenario& s : scenarios) PrintWarnings(s);

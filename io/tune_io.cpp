@@ -410,6 +410,58 @@ nlohmann::json TuneRunJson(const TuneOptions& o, const std::vector<Scenario>& sc
   return j;
 }
 
+nlohmann::json ReadTuneRun(const std::string& dir) {
+  const std::string path = dir + "/tune_options.json";
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    throw InputError("--resume " + dir, 0, "", "a tune folder with tune_options.json (or the scenarios on the command line)",
+                     "no tune_options.json");
+  std::stringstream text;
+  text << in.rdbuf();
+  nlohmann::json stored;
+  try {
+    stored = nlohmann::json::parse(text.str());
+  } catch (const std::exception& e) {
+    throw InputError(path, 0, "", "a JSON file", e.what());
+  }
+  if (!stored.is_object() || !stored.contains("scenarios") || !stored["scenarios"].is_array() ||
+      stored["scenarios"].empty())
+    throw InputError(path, 0, "scenarios", "the scenarios the run was started with", "none");
+  return stored;
+}
+
+std::vector<Scenario> TuneRunScenarios(const nlohmann::json& stored, const std::string& where,
+                                       const std::vector<std::string>& overrides) {
+  std::vector<Scenario> scenarios;
+  for (const nlohmann::json& text : stored.at("scenarios")) {
+    if (!text.is_string()) throw InputError(where, 0, "scenarios", "TOML texts", Shorten(text.dump()));
+    scenarios.push_back(ParseScenario(text.get<std::string>(),
+                                      where + " scenario " + std::to_string(scenarios.size() + 1), overrides));
+  }
+  return scenarios;
+}
+
+void ApplyTuneRunOptions(const nlohmann::json& stored, const std::string& where, TuneOptions* o) {
+  const nlohmann::json& options = stored.contains("options") ? stored["options"] : nlohmann::json();
+  if (!options.is_object()) return;
+  for (const TuneField& f : TuneFields()) {
+    if (!options.contains(f.key)) continue;
+    const nlohmann::json& v = options[f.key];
+    // The value as a [tune] table holds it: null, [] and {} are "not given".
+    std::string text;
+    if (v.is_string()) {
+      text = v.get<std::string>();
+    } else if (f.kind == TuneField::kFix && v.is_object()) {
+      for (const auto& [gain, value] : v.items()) text += (text.empty() ? "" : ",") + gain + "=" + value.dump();
+    } else if (!v.is_null() && !(v.is_array() && v.empty())) {
+      text = v.dump();
+    }
+    std::string expected;
+    if (!text.empty() && !SetTuneOption(f, text, o, &expected))
+      throw InputError(where, 0, std::string("options.") + f.key, expected, Shorten(text));
+  }
+}
+
 void CheckTuneResume(const std::string& path, const nlohmann::json& stored, const nlohmann::json& now) {
   const nlohmann::json& a = stored.contains("options") ? stored["options"] : nlohmann::json();
   for (const TuneField& f : TuneFields()) {

@@ -37,6 +37,15 @@ nlohmann::json TuneOptionsJson(const TuneOptions& o);
 
 /// DIR/tune_options.json: the options and the scenarios (resolved TOML) a run started with.
 nlohmann::json TuneRunJson(const TuneOptions& o, const std::vector<Scenario>& scenarios);
+/// DIR/tune_options.json as written by TuneRunJson (InputError when it is missing or is not
+/// such a file): what a `--resume DIR` given alone resumes.
+nlohmann::json ReadTuneRun(const std::string& dir);
+/// Its scenarios (resolved TOML texts; `overrides` as --set), parsed; `where` names the file.
+std::vector<Scenario> TuneRunScenarios(const nlohmann::json& stored, const std::string& where,
+                                       const std::vector<std::string>& overrides);
+/// Sets every option it stored into *o (by SetTuneOption, as the [tune] table's values).
+void ApplyTuneRunOptions(const nlohmann::json& stored, const std::string& where, TuneOptions* o);
+
 /// Throws InputError naming the first option (or scenario) of `now` that differs from
 /// `stored` (a tune_options.json read from `path`), budget options excepted.
 void CheckTuneResume(const std::string& path, const nlohmann::json& stored, const nlohmann::json& now);
