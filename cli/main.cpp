@@ -44,7 +44,7 @@ enum ExitCode {
   kBadInput = 2,        ///< bad input
   kRunStopped = 3,      ///< a run stopped or failed (solver, depth, field of view)
   kNotIdentifiable = 4, ///< rank too low
-  kInfeasible = 5,      ///< infeasible tuning
+  kInfeasible = 5,      ///< infeasible tuning (or not converged within the horizon)
 };
 
 /// Where a command's scenario comes from: a file or --preset, with --set overrides.
@@ -197,7 +197,7 @@ int RunSimulate(const ScenarioSource& src, const std::string& out, const std::st
 }
 
 struct IdentifyArgs {
-  std::string log, out, loss = "huber", compare, pixel_columns;
+  std::string log, out, loss = "huber", compare, pixel_columns, delimiter = ",";
   // The two-stream form (issue 18)
   std::string joints, pixels, poses, latency = "0", latency_range = "0,0.3", interp = "cubic", joint_names;
   double max_gap = 0.0;
@@ -320,6 +320,7 @@ int RunIdentify(IdentifyArgs a) {
   PrintWarnings(s);
   uvs::LogReadReport report;
   if (!a.pixel_columns.empty()) uvs::ParsePixelColumns(a.pixel_columns, "uvs identify", &a.read.pixel_u, &a.read.pixel_v);
+  a.read.delimiter = a.delimiter == "tab" ? '\t' : a.delimiter[0];
   const uvs::IdentificationData data =
       uvs::ReadIdentificationLog(a.log, s.robot.n(), s.features.p(), a.read, &report);
   if (report.rows_without_image > 0)
@@ -392,9 +393,11 @@ void ApplyTuneOption(const uvs::TuneField& f, const std::string& text, const std
   if (!uvs::SetTuneOption(f, text, o, &expected)) throw uvs::InputError(where, 0, "", expected, '"' + text + '"');
 }
 
-// Options from the first scenario's [tune] table, then from the flags (which win).
-uvs::TuneOptions TuneOptionsFrom(const TuneArgs& a, const uvs::Scenario& s) {
+// Options from the stored run (a --resume DIR given alone), then the first scenario's [tune]
+// table, then the flags (which win).
+uvs::TuneOptions TuneOptionsFrom(const TuneArgs& a, const uvs::Scenario& s, const nlohmann::json* stored = nullptr) {
   uvs::TuneOptions o;
+  if (stored) uvs::ApplyTuneRunOptions(*stored, a.resume + "/tune_options.json", &o);
   for (const auto& [key, text] : s.tune) {
     const uvs::TuneField* f = uvs::FindTuneField(key);
     if (!f) throw uvs::InputError(s.name, 0, "tune." + key, "a key of uvs::TuneFields()", "an unknown key");
@@ -463,15 +466,24 @@ int RunTune(const TuneArgs& a) {
   std::vector<uvs::Scenario> scenarios;
   for (const std::string& f : a.files) scenarios.push_back(uvs::LoadScenarioFile(f, a.overrides));
   for (const std::string& p : a.presets) scenarios.push_back(uvs::LoadScenarioPreset(p, a.overrides));
+  std::optional<nlohmann::json> stored;
+  if (scenarios.empty() && !a.resume.empty()) {  // --resume DIR alone: what DIR's run started with
+    stored = uvs::ReadTuneRun(a.resume);
+    scenarios = uvs::TuneRunScenarios(*stored, a.resume + "/tune_options.json", a.overrides);
+  }
   if (scenarios.empty()) throw uvs::InputError("uvs tune", 0, "", "at least one scenario or --preset", "none");
   for (const uvs::Scenario& s : scenarios) PrintWarnings(s);
   for (const uvs::Scenario& s : scenarios)
     if (s.robot.n() != scenarios[0].robot.n())
       throw uvs::InputError(s.name, 0, "", "the same robot in every scenario", "another joint count");
-  uvs::TuneOptions o = TuneOptionsFrom(a, scenarios[0]);
+  uvs::TuneOptions o = TuneOptionsFrom(a, scenarios[0], stored ? &*stored : nullptr);
   const std::string dir = a.resume.empty() ? a.out : a.resume;
   if (dir.empty()) throw uvs::InputError("uvs tune", 0, "", "-o DIR or --resume DIR", "neither");
-  PrepareTuneFolder(a, dir, uvs::TuneRunJson(o, scenarios));
+  nlohmann::json run = uvs::TuneRunJson(o, scenarios);
+  // Resumed alone, the scenarios are the stored ones (their resolved text, which parsed again
+  // loses its comments): the options are still checked (--set could have changed a scenario).
+  if (stored && a.overrides.empty()) run["scenarios"] = stored->at("scenarios");
+  PrepareTuneFolder(a, dir, run);
   const std::string log_path = dir + "/evaluations.csv";
   // The variables' count fixes the columns; runs = scenarios x samples.
   const int runs = static_cast<int>(scenarios.size()) * std::max(1, o.samples);
@@ -500,10 +512,13 @@ int RunTune(const TuneArgs& a) {
   // The convergence time reported is over the horizon: the file reproduces it.
   if (o.horizon > 0) tuned.sim.duration = o.horizon;
   // tune.json last: when it is there, the run finished and tuned.toml is its result.
-  uvs::WriteFileAtomic(dir + "/tuned.toml", uvs::ScenarioToToml(tuned));
+  uvs::TomlForm as_given;  // the user's form: preset name, gain shapes, desired pixels
+  as_given.as_given = true;
+  uvs::WriteFileAtomic(dir + "/tuned.toml", uvs::ScenarioToToml(tuned, as_given));
   uvs::WriteFileAtomic(dir + "/tune.json", uvs::JsonFileText(uvs::TuneJson(result, scenarios, o)));
   std::cout << result.summary.BriefReport() << " -> " << dir << "\n";
-  if (result.summary.status == uvs::TuneStatus::kInfeasible) {
+  if (result.summary.status == uvs::TuneStatus::kInfeasible ||
+      result.summary.status == uvs::TuneStatus::kNotConverged) {
     std::cerr << "uvs: " << result.summary.message << "\n";
     return kInfeasible;
   }
@@ -524,9 +539,19 @@ int RunReport(const std::vector<std::string>& dirs, const std::string& out, bool
   return kDone;
 }
 
+// The built-in scenarios (--preset NAME) and robots (robot.preset = NAME), with each robot's
+// joint count and DH convention (README "Robots").
 int RunPresets() {
+  std::cout << "scenarios (--preset NAME):\n";
   for (const uvs::PresetInfo& p : uvs::ScenarioPresets())
-    std::cout << p.name << "\t" << p.description << "\n";
+    std::cout << "  " << p.name << "\t" << p.description << "\n";
+  std::cout << "robots ([robot] preset = \"NAME\"):\n";
+  for (const std::string& name : uvs::RobotPresetNames()) {
+    uvs::RobotModel m;
+    uvs::MakeRobotPreset(name, &m);
+    std::cout << "  " << name << "\tn = " << m.n() << ", convention = \""
+              << (m.convention == uvs::DhConvention::kModified ? "modified" : "standard") << "\", " << m.name << "\n";
+  }
   return kDone;
 }
 
@@ -538,6 +563,9 @@ int main(int argc, char** argv) {
   FLAGS_minloglevel = 3;
   CLI::App app{"uvs: adaptive visual servoing with an uncalibrated camera"};
   app.require_subcommand(1);
+  // --help shows every option's default ("=VALUE"), read from the variable it sets; the
+  // subcommands inherit this (issue 14 item 13).
+  app.option_defaults()->always_capture_default();
   app.set_version_flag("--version", "uvs 0.1.0");
 
   ScenarioSource model_src;
@@ -599,6 +627,13 @@ int main(int argc, char** argv) {
   identify->add_flag("--allow-rank-deficient", id.options.allow_rank_deficient,
                      "go on when rank Y < 11 (exit code 0 instead of 4)");
   identify->add_flag("--skip-bad-rows", id.read.skip_bad_rows, "skip, count and list bad rows");
+  identify->add_option("--delimiter", id.delimiter, "the log's field separator: , ; | or tab")
+      ->type_name("SEP")
+      ->check(CLI::Validator(
+          [](std::string& t) {
+            return t == "," || t == ";" || t == "|" || t == "tab" ? std::string() : "expected , ; | or tab, found " + t;
+          },
+          ""));
   identify->add_option("--compare", id.compare, "a simulation output folder: its theta-hat(T) beside the offline one");
   identify->add_option("--threads", id.options.num_threads, "Ceres threads (default: all cores)")->check(CLI::PositiveNumber);
 
@@ -618,7 +653,8 @@ int main(int argc, char** argv) {
   verify->add_option("--certificate-gap", va.options.certificate_gap,
                      "certificate: stop at this relative gap between the proven bound and the witness")->check(kFinite);
   verify->add_option("--seed", va.options.seed, "certificate: seed of the start grid");
-  verify->add_flag("!--no-certificate", va.options.certificate, "skip the certified region");
+  bool no_certificate = false;  // a plain flag: "!--no-certificate" printed as "--no-certificate{false}"
+  verify->add_flag("--no-certificate", no_certificate, "skip the certified region (default: certify it)");
   va.limits.AddTo(verify);
 
   TuneArgs ta;
@@ -630,15 +666,25 @@ int main(int argc, char** argv) {
   tune->add_option("--resume", ta.resume, "continue the run in this folder by replaying its evaluations.csv");
   tune->add_flag("--force", ta.force, "replace whatever is at the -o path, even if uvs did not write it");
   // One flag per option of uvs::TuneFields() (the [tune] keys), checked by the same code.
+  // Their defaults are uvs::TuneOptions{}'s, as tune.json writes them (the flags' text is empty).
+  const nlohmann::json tune_defaults = uvs::TuneOptionsJson(uvs::TuneOptions{});
   for (const uvs::TuneField& f : uvs::TuneFields()) {
-    if (f.kind == uvs::TuneField::kBool) tune->add_flag(f.flag, ta.flags[f.key], f.help);
-    else if (f.kind == uvs::TuneField::kFix) tune->add_option(f.flag, ta.fix, f.help)->type_name("GAIN=VALUE");
-    else
+    if (f.kind == uvs::TuneField::kBool) {
+      tune->add_flag(f.flag, ta.flags[f.key], f.help);
+    } else if (f.kind == uvs::TuneField::kFix) {
+      tune->add_option(f.flag, ta.fix, f.help)->type_name("GAIN=VALUE")->default_str("none");
+    } else {
+      const nlohmann::json& d = tune_defaults[f.key];
+      const std::string shown = d.is_null() || (d.is_array() && d.empty()) ? "none"
+                                : d.is_string()                            ? d.get<std::string>()
+                                                                           : d.dump();
       ta.given[f.key] = tune->add_option(f.flag, ta.text[f.key], f.help)
                             ->type_name(f.kind == uvs::TuneField::kInteger  ? "INT"
                                         : f.kind == uvs::TuneField::kNumber ? "NUMBER"
                                         : f.kind == uvs::TuneField::kList   ? "N1,N2,.."
-                                                                            : "TEXT");
+                                                                            : "TEXT")
+                            ->default_str(shown);
+    }
   }
 
   std::vector<std::string> report_dirs;
@@ -649,7 +695,14 @@ int main(int argc, char** argv) {
   bool report_force = false;
   report->add_flag("--force", report_force, "replace whatever is at the -o path, even if uvs did not write it");
 
-  CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios");
+  CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios and robots");
+
+  // An option without a value of its own (an empty text or list) says so in --help.
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+    for (CLI::Option* opt : sub->get_options())
+      if (opt->get_expected_max() != 0 && !opt->get_required() &&  // not a flag (they take no value)
+          (opt->get_default_str().empty() || opt->get_default_str() == "[]"))
+        opt->default_str("none");
 
   try {
     app.parse(argc, argv);
@@ -661,7 +714,10 @@ int main(int argc, char** argv) {
   try {
     if (model->parsed()) return RunModel(model_src, q_text, dq_text, model_out);
     if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian, sim_verify, sim_force, sim_limits);
-    if (verify->parsed()) return RunVerify(va);
+    if (verify->parsed()) {
+      va.options.certificate = !no_certificate;
+      return RunVerify(va);
+    }
     if (identify->parsed()) return RunIdentify(id);
     if (tune->parsed()) return RunTune(ta);
     if (report->parsed()) return RunReport(report_dirs, report_out, report_force);

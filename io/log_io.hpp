@@ -21,6 +21,7 @@ struct LogReadOptions {
   double t_max = std::numeric_limits<double>::infinity();
   /// Pixel column prefixes ("mu", "mv"); empty: mu,mv when the header has mu1, else u,v.
   std::string pixel_u, pixel_v;
+  char delimiter = ',';        ///< field separator (';' and '\t' logs are common); numbers use a decimal point
 };
 
 /// Parses "PREFIX_U,PREFIX_V" (--pixel-columns); throws InputError naming `what` otherwise.

@@ -7,6 +7,9 @@
 #include <string>
 #include <vector>
 
+#include <regex>
+#include <sstream>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -39,6 +42,53 @@ TEST(Cli, HelpAndVersion) {
   EXPECT_NE(mhelp.out.find("--preset"), std::string::npos);
   EXPECT_EQ(Uvs("").code, 2);  // no verb
   EXPECT_EQ(Uvs("frobnicate").code, 2);
+}
+
+// Every option that takes a value shows its default in --help ("--margin FLOAT=0"), and
+// --no-certificate is a plain flag (issue 14 item 13: it printed as "--no-certificate{false}").
+TEST(Cli, HelpShowsEveryDefault) {
+  const std::regex takes_value(R"(^\s+(-\w,)?--[\w-]+ [A-Z][A-Z0-9,.=]*)");
+  for (const char* verb : {"model", "simulate", "identify", "verify", "tune", "report"}) {
+    const CommandResult h = Uvs(std::string(verb) + " --help");
+    ASSERT_EQ(h.code, 0) << verb;
+    std::istringstream lines(h.out);
+    int options = 0;
+    for (std::string line; std::getline(lines, line);) {
+      std::smatch m;
+      if (!std::regex_search(line, m, takes_value)) continue;
+      ++options;
+      const std::string head = line.substr(0, line.find("  ", m.length() - 1));
+      EXPECT_TRUE(head.find('=') != std::string::npos || line.find("REQUIRED") != std::string::npos)
+          << verb << ": " << line;
+    }
+    EXPECT_GT(options, 0) << verb << ":\n" << h.out;
+    EXPECT_EQ(h.out.find("{false}"), std::string::npos) << verb;
+  }
+  const std::string tune = Uvs("tune --help").out;
+  EXPECT_NE(tune.find("--max-evals INT=200"), std::string::npos) << tune;
+  EXPECT_NE(tune.find("--decades NUMBER=1.5"), std::string::npos) << tune;
+  const std::string verify = Uvs("verify --help").out;
+  EXPECT_NE(verify.find("--certificate-budget FLOAT:FINITE=10"), std::string::npos) << verify;
+  EXPECT_NE(verify.find("--no-certificate "), std::string::npos) << verify;
+  // The plain flag still skips the certificate.
+  const CommandResult v = Uvs("verify --preset thesis-sim2 --set sim.duration=1 --set 'camera.image_size=[800, 1000]' "
+                              "--no-certificate");
+  EXPECT_NE(v.out.find("certificate: not computed (not asked for)"), std::string::npos) << v.out;
+}
+
+// README "Your first scenario" shows examples/first-scenario.toml verbatim, and it runs to
+// the band as the README says (issue 14 item 14).
+TEST(Cli, FirstScenarioOfTheReadmeRuns) {
+  const std::string file = std::string(UVS_SOURCE_DIR) + "/examples/first-scenario.toml";
+  const std::string text = Slurp(file);
+  ASSERT_FALSE(text.empty());
+  EXPECT_NE(Slurp(std::string(UVS_SOURCE_DIR) + "/README.md").find("```toml\n" + text + "```"), std::string::npos);
+  const std::string dir = TempDir();
+  const CommandResult r = Uvs("simulate " + file + " -o " + dir + "/first --verify");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json summary = nlohmann::json::parse(Slurp(dir + "/first/summary.json"));
+  EXPECT_EQ(summary["status"], "converged") << summary.dump();
+  EXPECT_NE(r.err.find("estimate.R replaced by the nearest rotation"), std::string::npos) << r.err;
 }
 
 TEST(Cli, ModelPrintsThesisInitialPixels) {
@@ -104,6 +154,9 @@ TEST(Cli, PresetsAreListed) {
   EXPECT_EQ(r.code, 0);
   for (const char* p : {"thesis-sim1", "thesis-sim2", "thesis-experiment"})
     EXPECT_NE(r.out.find(p), std::string::npos) << p;
+  // The robots too, with n and the convention (issue 14 item 8).
+  EXPECT_NE(r.out.find("puma560-akb-3dof\tn = 3, convention = \"modified\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("puma560-std\tn = 6, convention = \"standard\""), std::string::npos) << r.out;
 }
 
 }  // namespace
@@ -132,7 +185,8 @@ TEST(CliSimulate, WritesTheOutputFolder) {
   const std::string again = TempDir() + "/again";
   ASSERT_EQ(Uvs("simulate " + dir + "/scenario.toml -o " + again).code, 0);
   EXPECT_EQ(Slurp(again + "/trajectory.csv"), traj);
-  EXPECT_FALSE(Exists(dir + "/history.csv"));  // history = "current"
+  // history = "current" keeps no samples: history.csv is its header alone (issue 14 item 11).
+  EXPECT_EQ(Slurp(dir + "/history.csv"), "t,q1,q2,q3,u1,v1,u2,v2,u3,v3,removed_at\n");
 }
 
 TEST(CliSimulate, HistoryAndSampledColumns) {
@@ -259,6 +313,11 @@ TEST(CliIdentify, BadLogExitsTwoWithTheLine) {
   const CommandResult s = Uvs("identify " + dir + "/bad.csv --preset thesis-sim2 --skip-bad-rows -o " + dir + "/id");
   EXPECT_NE(s.err.find("skipped line 3"), std::string::npos) << s.err;
   EXPECT_EQ(s.code, 4);  // one sample of 3 points: fewer than 6 distinct points
+  // --delimiter: the same log with semicolons, the same error (issue 14 item 10).
+  WriteFile(dir + "/semi.csv", "t;q1;q2;q3;u1;v1;u2;v2;u3;v3\n0;1;2;3;1;2;3;4;5;6\n0.1;1;2;nan;1;2;3;4;5;6\n");
+  const CommandResult d = Uvs("identify " + dir + "/semi.csv --delimiter ';' --preset thesis-sim2 -o " + dir + "/id");
+  EXPECT_EQ(d.code, 2);
+  EXPECT_NE(d.err.find("semi.csv:3: key 'q3': expected a finite number, found \"nan\""), std::string::npos) << d.err;
 }
 
 }  // namespace
@@ -319,6 +378,11 @@ TEST(CliTune, WritesItsFilesAndResumesAKilledRun) {
     EXPECT_NE(ja.find(key), std::string::npos) << key;
   const std::string ev = Slurp(dir + "/a/evaluations.csv");
   EXPECT_EQ(ev.rfind("index,stage,x1,x2,x3,x4,objective,plain_objective,violation,feasible,time_1,wall_s\n", 0), 0u);
+  // tuned.toml keeps the user's form (issue 14 item 6): the preset named, scalar gains as numbers.
+  const std::string tuned_text = Slurp(dir + "/a/tuned.toml");
+  EXPECT_NE(tuned_text.find("preset = \"puma560-akb-3dof\""), std::string::npos) << tuned_text;
+  EXPECT_EQ(tuned_text.find("[[robot.links]]"), std::string::npos) << tuned_text;
+  EXPECT_TRUE(std::regex_search(tuned_text, std::regex("\nKp = [0-9.e+-]+\n"))) << tuned_text;
   // tuned.toml runs as a scenario over the horizon and reproduces the reported convergence time.
   ASSERT_EQ(Uvs("simulate " + dir + "/a/tuned.toml -o " + dir + "/check").code, 0);
   const nlohmann::json tuned = nlohmann::json::parse(Slurp(dir + "/a/tune.json"));
@@ -332,6 +396,16 @@ TEST(CliTune, WritesItsFilesAndResumesAKilledRun) {
   ASSERT_EQ(b.code, 0) << b.err;
   EXPECT_EQ(BestOf(Slurp(dir + "/b/tune.json")), BestOf(ja));
   EXPECT_FALSE(BestOf(ja).empty());
+  // --resume DIR alone: the scenarios and options come from DIR/tune_options.json (issue 14 item 5).
+  // (killed later than b: tune_options.json is written first, then the evaluations; a run that
+  // finished is resumed by replaying every evaluation, with the same end)
+  std::system(("timeout -s KILL 0.6 " + std::string(UVS_EXE) + " tune " + kFastTask + " -o " + dir +
+               "/c >/dev/null 2>&1").c_str());
+  const CommandResult c = Uvs("tune --resume " + dir + "/c");
+  ASSERT_EQ(c.code, 0) << c.err;
+  EXPECT_EQ(BestOf(Slurp(dir + "/c/tune.json")), BestOf(ja));
+  EXPECT_EQ(Uvs("tune --resume " + dir + "/c --seed 4").code, 2);  // another option than the run's
+  EXPECT_EQ(Uvs("tune --resume " + dir + "/nothing-here").code, 2);
 }
 
 TEST(CliTune, InfeasibleExitsFive) {
