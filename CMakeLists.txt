@@ -67,11 +67,31 @@ target_link_libraries(uvs_verify PUBLIC uvs_sim Boost::headers PRIVATE PkgConfig
 # rounding-mode switches (verify/interval.hpp).
 set_source_files_properties(verify/branch_and_bound.cpp PROPERTIES COMPILE_OPTIONS "-frounding-math")
 
+# ---- campaigns: Monte-Carlo runs of simulate (+ verify), over threads and MPI ranks
+# MPI is optional (Debian's Open MPI, scripts/install-deps): without it the build works and
+# `uvs campaign` started by mpirun says MPI is absent.
+find_package(Threads REQUIRED)
+option(UVS_WITH_MPI "Use MPI for uvs campaign / tune when found" ON)
+if(UVS_WITH_MPI)
+  find_package(MPI COMPONENTS C QUIET)
+endif()
+add_library(uvs_campaigns campaigns/vary.cpp campaigns/campaign.cpp campaigns/execute.cpp)
+target_link_libraries(uvs_campaigns PUBLIC uvs_sim PRIVATE uvs_verify Threads::Threads)
+set(UVS_CONFIG_MPI FALSE)  # for uvsConfig.cmake (cmake/Install.cmake)
+if(MPI_C_FOUND)
+  set(UVS_CONFIG_MPI TRUE)
+  target_link_libraries(uvs_campaigns PRIVATE MPI::MPI_C)
+  target_compile_definitions(uvs_campaigns PRIVATE UVS_HAVE_MPI=1)
+  message(STATUS "uvs campaign: MPI found (${MPI_C_LIBRARIES})")
+else()
+  message(STATUS "uvs campaign: MPI not found, threads only")
+endif()
+
 # ---- tune: gains by NLopt over many simulations
 find_package(NLopt REQUIRED)
 find_package(Threads REQUIRED)
 add_library(uvs_tune tune/tune.cpp)
-target_link_libraries(uvs_tune PUBLIC uvs_sim PRIVATE uvs_verify NLopt::nlopt Threads::Threads)
+target_link_libraries(uvs_tune PUBLIC uvs_sim PRIVATE uvs_campaigns uvs_verify NLopt::nlopt Threads::Threads)
 
 # ---- io: TOML, CSV, JSON; the scenario presets compiled in
 file(GLOB UVS_PRESETS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/*.toml)
@@ -84,7 +104,7 @@ add_custom_command(
   COMMENT "Embedding scenario presets" VERBATIM)
 add_library(uvs_io io/scenario_io.cpp io/scenario_toml.cpp io/atomic_file.cpp io/json_io.cpp io/csv_io.cpp io/output_dir.cpp
   io/sim_output.cpp io/log_io.cpp io/identify_output.cpp
-  io/verify_output.cpp io/tune_io.cpp ${UVS_PRESETS_CPP})
+  io/verify_output.cpp io/tune_io.cpp io/campaign_io.cpp ${UVS_PRESETS_CPP})
 target_compile_definitions(uvs_io PRIVATE UVS_VERSION="${PROJECT_VERSION}")
 if(UVS_BUILD_FUZZ)
   # The TOML parser compiled into uvs_io (header-only mode) rather than Debian's shared
@@ -96,18 +116,18 @@ if(UVS_BUILD_FUZZ)
   # assertion is off here, as in Debian's release library (fuzz/regressions/scenario/known/).
   target_compile_definitions(uvs_io PRIVATE TOML_HEADER_ONLY=1)
   target_compile_options(uvs_io PRIVATE "-DTOML_ASSERT(expr)=((void)0)")  # a function-like macro
-  target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune nlohmann_json::nlohmann_json)
+  target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune uvs_campaigns nlohmann_json::nlohmann_json)
 else()
-  target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)
+  target_link_libraries(uvs_io PUBLIC uvs_core uvs_sim uvs_identify uvs_verify uvs_tune uvs_campaigns nlohmann_json::nlohmann_json PRIVATE tomlplusplus::tomlplusplus)
 endif()
 
 # ---- reports: pages and figures from what the others wrote
-add_library(uvs_reports reports/report.cpp)
-target_link_libraries(uvs_reports PUBLIC uvs_io PRIVATE nlohmann_json::nlohmann_json)
+add_library(uvs_reports reports/report.cpp reports/campaign_report.cpp)
+target_link_libraries(uvs_reports PUBLIC uvs_io PRIVATE uvs_campaigns nlohmann_json::nlohmann_json)
 
 # ---- cli: the uvs executable
-add_executable(uvs cli/main.cpp)
-target_link_libraries(uvs PRIVATE uvs_reports uvs_io uvs_sim uvs_identify uvs_verify uvs_tune uvs_core CLI11::CLI11 Ceres::ceres)
+add_executable(uvs cli/main.cpp cli/campaign_cmd.cpp)
+target_link_libraries(uvs PRIVATE uvs_reports uvs_io uvs_sim uvs_identify uvs_verify uvs_tune uvs_campaigns uvs_core CLI11::CLI11 Ceres::ceres)
 
 include(cmake/Install.cmake)
 

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <unistd.h>
 #include <thread>
 #include <algorithm>
@@ -18,8 +19,11 @@
 #include <CLI/CLI.hpp>
 #include <glog/logging.h>
 
+#include "campaigns/execute.hpp"
+#include "cli/campaign_cmd.hpp"
 #include "core/inspect.hpp"
 #include "io/atomic_file.hpp"
+#include "io/campaign_io.hpp"
 #include "io/json_io.hpp"
 #include "io/json_util.hpp"
 #include "io/output_dir.hpp"
@@ -365,7 +369,10 @@ int RunTune(const TuneArgs& a) {
   uvs::TuneOptions o = TuneOptionsFrom(a, scenarios[0]);
   const std::string dir = a.resume.empty() ? a.out : a.resume;
   if (dir.empty()) throw uvs::InputError("uvs tune", 0, "", "-o DIR or --resume DIR", "neither");
-  PrepareTuneFolder(a, dir, uvs::TuneRunJson(o, scenarios));
+  // Under MPI every rank runs the same optimizer and simulates its share of each evaluation
+  // (campaigns/execute); rank 0 alone writes the folder.
+  const bool root = uvs::ThisCluster().rank == 0;
+  uvs::OnRankZero([&] { PrepareTuneFolder(a, dir, uvs::TuneRunJson(o, scenarios)); });
   const std::string log_path = dir + "/evaluations.csv";
   // The variables' count fixes the columns; runs = scenarios x samples.
   const int runs = static_cast<int>(scenarios.size()) * std::max(1, o.samples);
@@ -374,21 +381,26 @@ int RunTune(const TuneArgs& a) {
   std::vector<std::string> vars;
   for (int i = 0; i < nvar; ++i) vars.push_back("x" + std::to_string(i + 1));
   if (!a.resume.empty()) o.replay = uvs::ReadEvaluations(log_path, vars, runs);
-  uvs::EvaluationLog log(log_path, vars, runs);
-  const bool tty = isatty(2);
+  std::unique_ptr<uvs::EvaluationLog> log;
+  uvs::OnRankZero([&] { log = std::make_unique<uvs::EvaluationLog>(log_path, vars, runs); });
+  const bool tty = isatty(2) && root;
   int lines = 0;
   o.progress = [&](const std::string& line) {
     if (tty) {
       std::cerr << "\r" << line << "\033[K" << (line.empty() ? "" : "") << std::flush;
-    } else if (!line.empty() && ++lines % 10 == 1) {
+    } else if (root && !line.empty() && ++lines % 10 == 1) {
       std::cerr << "uvs tune: " << line << "\n";
     }
   };
   for (const uvs::Scenario& s : scenarios)
-    for (const std::string& w : uvs::TorqueLimitWarnings(o, s)) std::cerr << "uvs tune: warning: " << w << "\n";
+    for (const std::string& w : uvs::TorqueLimitWarnings(o, s))
+      if (root) std::cerr << "uvs tune: warning: " << w << "\n";
   uvs::TuneResult result;
-  uvs::Tune(o, scenarios, &result, [&](const uvs::TuneEvaluation& e) { log.Append(e); });
+  uvs::Tune(o, scenarios, &result, [&](const uvs::TuneEvaluation& e) {
+    if (log) log->Append(e);
+  });
   if (tty) std::cerr << "\n";
+  if (!root) return result.summary.status == uvs::TuneStatus::kInfeasible ? kInfeasible : kDone;
   uvs::Scenario tuned = scenarios[0];
   tuned.gains = result.summary.best_gains;
   // The convergence time reported is over the horizon: the file reproduces it.
@@ -527,6 +539,39 @@ int main(int argc, char** argv) {
   bool report_force = false;
   report->add_flag("--force", report_force, "replace whatever is at the -o path, even if uvs did not write it");
 
+  ScenarioSource camp_src;
+  uvs_cli::CampaignArgs ca;
+  CLI::App* campaign = app.add_subcommand(
+      "campaign", "Monte-Carlo robustness: N simulations (+ verify) of a scenario with perturbed values, over threads, MPI ranks or shards");
+  camp_src.AddTo(campaign);
+  campaign->add_option("-o,--output", ca.out, "campaign folder: runs.csv, campaign.json, worst/");
+  campaign->add_option("--resume", ca.resume, "continue the campaign in this folder (the runs in its runs.csv are skipped)");
+  campaign->add_flag("--force", ca.force, "replace whatever is at the -o path, even if uvs did not write it");
+  CLI::Option* o_runs = campaign->add_option("--runs", ca.runs, "number of runs N")->check(CLI::PositiveNumber);
+  campaign->add_option("--seed", ca.seed, "campaign seed: run r draws from (seed, r) only (default 1)");
+  campaign->add_option("--threads", ca.threads, "threads of this process (default: all cores; under MPI, divided between the ranks of a machine)")
+      ->check(CLI::PositiveNumber);
+  campaign->add_option("--vary", ca.vary,
+                       "perturb a scenario value: KEY=uniform(a,b) | normal(mu,sigma) | relative(pct) | rotation(deg) | offset(m) | choice(a,b,..)")
+      ->type_name("KEY=DIST");
+  campaign->add_flag("--verify", ca.verify, "also verify each run (no certificate)");
+  campaign->add_option("--shard", ca.shard, "make only shard I of K (run r is in shard (r mod K) + 1), e.g. a Slurm array task")
+      ->type_name("I/K");
+  campaign->add_option("--perturb-intrinsics", ca.perturb_intrinsics, "estimate.au, av, u0, v0 x (1 + U(-PCT, PCT) %), as uvs tune")
+      ->check(CLI::NonNegativeNumber & kFinite);
+  campaign->add_option("--perturb-rotation", ca.perturb_rotation, "estimate.R rotated by up to DEG about a random axis, as uvs tune")
+      ->check(CLI::NonNegativeNumber & kFinite);
+  campaign->add_option("--perturb-translation", ca.perturb_translation, "estimate.t moved by up to M m in a random direction, as uvs tune")
+      ->check(CLI::NonNegativeNumber & kFinite);
+  std::vector<std::string> merge_dirs;
+  std::string merge_out;
+  bool merge_force = false;
+  CLI::App* merge = campaign->add_subcommand("merge", "merge the shard folders of one campaign (--shard 1/K .. K/K) into one");
+  merge->add_option("dirs", merge_dirs, "the K shard folders")->required();
+  merge->add_option("-o,--output", merge_out, "the merged campaign folder")->required();
+  merge->add_flag("--force", merge_force, "replace whatever is at the -o path, even if uvs did not write it");
+  campaign->require_subcommand(0, 1);
+
   CLI::App* presets = app.add_subcommand("presets", "list the built-in scenarios");
 
   try {
@@ -536,7 +581,31 @@ int main(int argc, char** argv) {
     return rc == 0 ? kDone : kBadInput;
   }
 
+  // MPI only for the verbs that use it, and only when a launcher started several ranks.
+  struct ClusterGuard {
+    bool on = false;
+    ~ClusterGuard() {
+      if (on) uvs::StopCluster();
+    }
+  } cluster;
+  if ((campaign->parsed() && !merge->parsed()) || tune->parsed()) {
+    uvs::StartCluster(&argc, &argv);
+    cluster.on = true;
+  }
+  const bool quiet = uvs::ThisCluster().rank != 0;  // rank 0 speaks for all
   try {
+    if (merge->parsed()) return uvs_cli::RunCampaignMerge(merge_dirs, merge_out, merge_force);
+    if (campaign->parsed()) {
+      // --resume DIR alone: the scenario and the options from DIR; given anyway, they must match.
+      if (!ca.resume.empty() && camp_src.file.empty() && camp_src.preset.empty()) {
+        const uvs::Scenario s = uvs_cli::ArgsFromIdentity(uvs::ReadCampaignIdentity(ca.resume), ca.resume, &ca);
+        return uvs_cli::RunCampaign(ca, s);
+      }
+      if (o_runs->count() == 0) throw uvs::InputError("uvs campaign", 0, "", "--runs N", "no --runs");
+      const uvs::Scenario s = camp_src.Load();
+      if (!quiet) PrintWarnings(s);
+      return uvs_cli::RunCampaign(ca, s);
+    }
     if (model->parsed()) return RunModel(model_src, q_text, dq_text, model_out);
     if (simulate->parsed()) return RunSimulate(sim_src, sim_out, sim_jacobian, sim_verify, sim_force, sim_limits);
     if (verify->parsed()) return RunVerify(va);
@@ -545,10 +614,10 @@ int main(int argc, char** argv) {
     if (report->parsed()) return RunReport(report_dirs, report_out, report_force);
     if (presets->parsed()) return RunPresets();
   } catch (const uvs::InputError& e) {
-    std::cerr << "uvs: error: " << e.what() << "\n";
+    if (!quiet) std::cerr << "uvs: error: " << e.what() << "\n";
     return kBadInput;
   } catch (const std::exception& e) {
-    std::cerr << "uvs: error: " << e.what() << "\n";
+    if (!quiet) std::cerr << "uvs: error: " << e.what() << "\n";
     return kRunStopped;
   }
   return kBadInput;

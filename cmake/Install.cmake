@@ -7,7 +7,7 @@
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-set(UVS_MODULE_TARGETS uvs_core uvs_sim uvs_identify uvs_verify uvs_tune uvs_io uvs_reports)
+set(UVS_MODULE_TARGETS uvs_core uvs_sim uvs_identify uvs_verify uvs_campaigns uvs_tune uvs_io uvs_reports)
 foreach(t IN LISTS UVS_MODULE_TARGETS)
   string(REPLACE "uvs_" "" short "${t}")
   set_target_properties(${t} PROPERTIES EXPORT_NAME ${short})
@@ -28,9 +28,10 @@ set(UVS_PUBLIC_HEADERS
   identify/identify.hpp
   verify/verify.hpp verify/lyapunov.hpp
   tune/tune.hpp
+  campaigns/vary.hpp campaigns/campaign.hpp campaigns/execute.hpp
   io/errors.hpp io/scenario_io.hpp io/csv_io.hpp io/json_io.hpp io/json_util.hpp
   io/atomic_file.hpp io/output_dir.hpp io/log_io.hpp io/sim_output.hpp
-  io/identify_output.hpp io/verify_output.hpp io/tune_io.hpp
+  io/identify_output.hpp io/verify_output.hpp io/tune_io.hpp io/campaign_io.hpp
   reports/report.hpp)
 list(REMOVE_DUPLICATES UVS_PUBLIC_HEADERS)
 # <uvs/uvs.hpp>: every public header at once (the consumer test compiles it, so a public header
@@ -67,7 +68,7 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/uvs.pc DESTINATION ${CMAKE_INSTALL_LIB
 
 # <uvs/...> in the build tree too (examples and tests include the public form): one link per
 # module folder, to the sources.
-foreach(dir core sim identify verify tune io reports)
+foreach(dir core sim identify verify campaigns tune io reports)
   file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/include/uvs)
   if(NOT EXISTS ${CMAKE_BINARY_DIR}/include/uvs/${dir})
     file(CREATE_LINK ${CMAKE_SOURCE_DIR}/${dir} ${CMAKE_BINARY_DIR}/include/uvs/${dir} SYMBOLIC)

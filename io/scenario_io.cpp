@@ -468,6 +468,47 @@ void ApplyOverride(toml::table* root, const std::string& spec, std::set<std::str
 
 }  // namespace
 
+bool ReadScenarioNumbers(const std::string& text, const std::string& key, KeyValue* value) {
+  toml::table root;
+  try {
+    root = toml::parse(text, std::string_view("scenario"));
+  } catch (const toml::parse_error&) {
+    return false;
+  }
+  const toml::node* n = toml::at_path(root, key).node();
+  if (!n) return false;
+  *value = KeyValue{};
+  auto number = [](const toml::node& x, double* v) {
+    if (const auto f = x.value<double>()) return *v = *f, true;  // integers convert too
+    return false;
+  };
+  double v = 0;
+  if (number(*n, &v)) return value->values = {v}, true;
+  const toml::array* a = n->as_array();
+  if (!a || a->empty()) return false;
+  if ((*a)[0].is_array()) {
+    const int rows = static_cast<int>(a->size());
+    int cols = -1;
+    for (const toml::node& r : *a) {
+      const toml::array* ra = r.as_array();
+      if (!ra || (cols >= 0 && static_cast<int>(ra->size()) != cols)) return false;
+      cols = static_cast<int>(ra->size());
+      for (const toml::node& x : *ra) {
+        if (!number(x, &v)) return false;
+        value->values.push_back(v);
+      }
+    }
+    value->shape = {rows, cols};
+    return true;
+  }
+  for (const toml::node& x : *a) {
+    if (!number(x, &v)) return false;
+    value->values.push_back(v);
+  }
+  value->shape = {static_cast<int>(a->size())};
+  return true;
+}
+
 Scenario ParseScenario(const std::string& text, const std::string& source_name,
                        const std::vector<std::string>& overrides, ScenarioNeeds needs) {
   CheckNonAsciiPlacement(text, source_name);

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "campaigns/vary.hpp"
 #include "core/scenario.hpp"
 #include "io/errors.hpp"
 
@@ -35,6 +36,11 @@ const std::vector<PresetInfo>& ScenarioPresets();
 Scenario LoadScenarioPreset(const std::string& name,
                             const std::vector<std::string>& overrides = {},
                             ScenarioNeeds needs = ScenarioNeeds::kFull);
+
+/// The numbers at `key` ("section.key") of scenario TOML text: a number, an array of numbers
+/// or an array of equal rows (KeyValue's shapes). False when absent or not numbers. What
+/// `uvs campaign --vary KEY=relative(..)`/rotation()/offset() vary from.
+bool ReadScenarioNumbers(const std::string& text, const std::string& key, KeyValue* value);
 
 /// The scenario as resolved (presets expanded, defaults filled in) in the same TOML format;
 /// parsing the result gives back the same scenario.

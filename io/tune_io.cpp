@@ -244,6 +244,7 @@ Access AccessOf(const std::string& key, TuneOptions* o) {
   else if (key == "threads") a.integer = &o->threads;
   else if (key == "perturb_intrinsics") a.number = &o->perturb_intrinsics_pct;
   else if (key == "perturb_rotation") a.number = &o->perturb_rotation_deg;
+  else if (key == "perturb_translation") a.number = &o->perturb_translation_m;
   else if (key == "decades") a.number = &o->decades;
   else if (key == "local_starts") a.integer = &o->local_starts;
   else if (key == "global_fraction") a.number = &o->global_fraction;
@@ -278,6 +279,8 @@ const std::vector<TuneField>& TuneFields() {
       {"samples", "--samples", F::kInteger, 0, INT_MAX, false, "perturbed initial estimates per scenario"},
       {"perturb_intrinsics", "--perturb-intrinsics", F::kNumber, 0, 100, false, "+- PCT on au, av, u0, v0"},
       {"perturb_rotation", "--perturb-rotation", F::kNumber, 0, 180, false, "a random rotation of up to DEG on R-hat"},
+      {"perturb_translation", "--perturb-translation", F::kNumber, 0, 1e6, false,
+       "t-hat moved by up to M m in a random direction"},
       {"seed", "--seed", F::kInteger, 0, UINT_MAX, false, "seed of the global stage and of the perturbations"},
       {"max_evals", "--max-evals", F::kInteger, 1, INT_MAX, true, "evaluations over both stages"},
       {"global_fraction", "--global-fraction", F::kNumber, 0, 1, false,

@@ -1,4 +1,5 @@
 #include "reports/report.hpp"
+#include "reports/campaign_report.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -83,6 +84,7 @@ struct Run {
   CsvTable trajectory, timeseries, residuals, evaluations;
   bool has_scenario = false;
   Scenario scenario;
+  bool campaign = false;  ///< a uvs campaign folder (reports/campaign_report.hpp)
 };
 
 Run LoadRun(const std::string& dir) {
@@ -106,8 +108,10 @@ Run LoadRun(const std::string& dir) {
   if (exists("residuals.csv")) r.residuals = ReadCsvFile(dir + "/residuals.csv");
   if (exists("tune.json")) r.tune = ReadJson(dir + "/tune.json");
   if (exists("evaluations.csv")) r.evaluations = ReadCsvFile(dir + "/evaluations.csv", {"stage"});
-  if (!r.has_sim && r.identification.is_null() && r.tune.is_null() && r.verify.is_null())
-    throw InputError(dir, 0, "", "summary.json, verify.json, identification.json or tune.json", "none of them");
+  r.campaign = IsCampaignFolder(dir);
+  if (!r.has_sim && r.identification.is_null() && r.tune.is_null() && r.verify.is_null() && !r.campaign)
+    throw InputError(dir, 0, "", "summary.json, verify.json, identification.json, tune.json or campaign.json",
+                     "none of them");
   std::string name = r.has_scenario ? r.scenario.name : fs::path(dir).filename().string();
   r.label = name + " (" + fs::path(dir).filename().string() + ")";
   return r;
@@ -403,6 +407,15 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
     }
   }
 
+  // Campaigns: their own section (success rates, convergence-time CDF, scatter).
+  std::vector<CampaignSection> campaigns(runs.size());
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    if (!runs[k].campaign) continue;
+    campaigns[k] = CampaignReport(runs[k].dir, runs[k].label, fig_dir, "campaign_" + std::to_string(k));
+    for (const CampaignFigure& f : campaigns[k].figures) figures.push_back({f.name, f.title, f.script});
+    for (const std::string& w : campaigns[k].warnings) summary->warnings.push_back(w);
+  }
+
   // ---- Render every figure with gnuplot (the scripts stay in figures/ for re-rendering).
   for (const Figure& f : figures) {
     const std::string gp = f.name + ".gp";
@@ -444,9 +457,12 @@ void MakeReport(const ReportOptions& options, const std::vector<std::string>& di
     html << "</ul></div>\n";
     md << "\n";
   }
-  for (const Run& r : runs) {
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const Run& r = runs[k];
     html << "<h2>" << HtmlEscape(r.label) << "</h2>\n";
     md << "## " << r.label << "\n\n";
+    html << campaigns[k].html;
+    md << campaigns[k].md;
     if (r.has_scenario) {
       const Scenario& s = r.scenario;
       html << "<p>" << HtmlEscape(s.description) << "</p>\n";

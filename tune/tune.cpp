@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <exception>
 #include <limits>
 #include <mutex>
@@ -13,6 +14,8 @@
 
 #include <nlopt.hpp>
 
+#include "campaigns/campaign.hpp"
+#include "campaigns/execute.hpp"
 #include "core/format.hpp"
 #include "core/robot.hpp"
 #include "sim/simulate.hpp"
@@ -55,23 +58,11 @@ std::vector<double> StartPoint(const Layout& L, const Gains& g) {
   return x;
 }
 
-// A seeded perturbation of the initial estimate: intrinsics by up to +-pct, R-hat by a random
-// rotation of up to deg.
-Scenario Perturbed(const Scenario& s, const TuneOptions& o, std::uint64_t seed) {
-  Scenario p = s;
-  if (p.estimate.from_theta) return p;
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const double f = o.perturb_intrinsics_pct / 100.0;
-  p.estimate.K.au *= 1 + f * u(rng);
-  p.estimate.K.av *= 1 + f * u(rng);
-  p.estimate.K.u0 *= 1 + f * u(rng);
-  p.estimate.K.v0 *= 1 + f * u(rng);
-  Vector3d axis(u(rng), u(rng), u(rng));
-  if (axis.norm() < 1e-9) axis = Vector3d::UnitZ();
-  const double angle = o.perturb_rotation_deg * M_PI / 180.0 * std::abs(u(rng));
-  p.estimate.R = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix() * p.estimate.R;
-  return p;
+// A seeded perturbation of the initial estimate: uvs campaign's --perturb-* draws of run `run`
+// (campaigns/campaign.hpp PerturbEstimate), so tune and campaign perturb alike.
+Scenario Perturbed(const Scenario& s, const TuneOptions& o, std::uint64_t run) {
+  return PerturbEstimate(s, PerturbationSpecs(o.perturb_intrinsics_pct, o.perturb_rotation_deg, o.perturb_translation_m),
+                         o.seed, run);
 }
 
 struct RunOutcome {
@@ -116,6 +107,25 @@ RunOutcome RunOne(const TuneOptions& o, const Scenario& s) {
   return out;
 }
 
+// An outcome as text, for the execution layer (the same bits back: %a hexadecimal floats).
+std::string PackOutcome(const RunOutcome& r) {
+  std::ostringstream os;
+  os << std::hexfloat << r.time << " " << r.final_error << " " << r.band << " " << r.violation << " " << r.stopped;
+  for (const auto& [k, v] : r.used) os << " " << k << " " << v;
+  return os.str();
+}
+RunOutcome UnpackOutcome(const std::string& text) {
+  RunOutcome r;
+  std::istringstream in(text);
+  std::string f[4];
+  in >> f[0] >> f[1] >> f[2] >> f[3] >> r.stopped;
+  double* v[4] = {&r.time, &r.final_error, &r.band, &r.violation};
+  for (int i = 0; i < 4; ++i) *v[i] = std::strtod(f[i].c_str(), nullptr);  // reads hexfloats, nan, inf
+  std::string k, x;
+  while (in >> k >> x) r.used[k] = std::strtod(x.c_str(), nullptr);
+  return r;
+}
+
 class Tuner {
  public:
   Tuner(const TuneOptions& o, const std::vector<Scenario>& sc, TuneResult* res,
@@ -134,12 +144,12 @@ class Tuner {
       if (o.samples == 0) {
         runs_.push_back(base);
       } else {
-        for (int k = 0; k < o.samples; ++k) runs_.push_back(Perturbed(base, o, o.seed * 1000003ull + i * 1009 + k));
+        for (int k = 0; k < o.samples; ++k) runs_.push_back(Perturbed(base, o, i * o.samples + k));
       }
     }
     horizon_ = 0;
     for (const Scenario& r : runs_) horizon_ = std::max(horizon_, r.sim.duration);
-    threads_ = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+    threads_ = ResolveThreads(o.threads);
     for (const std::vector<double>& row : o.replay) {
       const int d = layout_.size();
       if (static_cast<int>(row.size()) < d + 4) continue;
@@ -195,27 +205,14 @@ const TuneEvaluation& Tuner::Evaluate(const std::vector<double>& x, const std::s
     e = hit->second;
   } else {
     const Gains g = GainsAt(o_, start_gains_, n_, x);
-    outs.resize(runs_.size());
-    std::vector<std::thread> pool;
-    std::mutex mu;
-    std::size_t next = 0;
-    auto worker = [&]() {
-      for (;;) {
-        std::size_t k;
-        {
-          std::lock_guard<std::mutex> lock(mu);
-          if (next >= runs_.size()) return;
-          k = next++;
-        }
-        Scenario s = runs_[k];
-        s.gains = g;
-        outs[k] = RunOne(o_, s);
-      }
-    };
-    const int nt = std::min<int>(threads_, static_cast<int>(runs_.size()));
-    for (int t = 1; t < nt; ++t) pool.emplace_back(worker);
-    worker();
-    for (std::thread& t : pool) t.join();
+    std::vector<long> items(runs_.size());
+    for (std::size_t k = 0; k < items.size(); ++k) items[k] = static_cast<long>(k);
+    const std::vector<std::string> packed = ExecuteAll(items, threads_, [&](long k) {
+      Scenario s = runs_[k];
+      s.gains = g;
+      return PackOutcome(RunOne(o_, s));
+    });
+    for (const std::string& p : packed) outs.push_back(UnpackOutcome(p));
     e.x = x;
     e.feasible = true;
     std::vector<double> per, plain;

@@ -33,6 +33,9 @@ struct TuneOptions {
   int samples = 0;                      ///< perturbed initial estimates per scenario (0: the scenario's own)
   double perturb_intrinsics_pct = 0.0;  ///< +- this % on au, av, u0, v0 of the estimate
   double perturb_rotation_deg = 0.0;    ///< a random rotation of up to this angle on R-hat
+  double perturb_translation_m = 0.0;   ///< t-hat moved by up to this in a random direction
+  // The perturbations are uvs campaign's --perturb-* (campaigns/vary.hpp PerturbationSpecs):
+  // sample k of scenario i is run i * samples + k of a campaign of this seed.
   std::vector<double> torque_limit;     ///< N m per joint (one value: all joints); empty: none
   std::vector<double> velocity_limit;   ///< rad/s per joint; empty: none
   std::optional<double> image_margin_px;///< features stay this far inside the image
@@ -51,7 +54,9 @@ struct TuneOptions {
   double local_xtol = 1e-3;             ///< decades: a local run ends when its steps are this small
   double max_time = 0.0;                ///< s of wall time, 0: none
   unsigned seed = 1;
-  int threads = 0;                      ///< 0: all cores
+  int threads = 0;                      ///< per process; 0: all cores (divided between MPI ranks)
+  // Each evaluation's simulations run on campaigns/execute (threads, and MPI ranks when uvs
+  // runs under mpirun: every rank runs the same optimizer, the runs are dealt between them).
   /// Evaluations known before the run (from evaluations.csv): replayed instead of simulated.
   std::vector<std::vector<double>> replay;  ///< each: x, objective, plain_objective, violation, feasible, times...
   std::function<void(const std::string&)> progress;  ///< a live status line

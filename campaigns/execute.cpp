@@ -1,0 +1,246 @@
+#include "campaigns/execute.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
+#include <deque>
+#include <exception>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+#include <utility>
+
+#ifdef UVS_HAVE_MPI
+#define OMPI_SKIP_MPICXX 1  // the C API only (Open MPI's C++ bindings warn under -Wextra)
+#define MPICH_SKIP_MPICXX 1
+#include <mpi.h>
+#endif
+
+namespace uvs {
+namespace {
+
+Cluster g_cluster;
+bool g_started = false, g_stopped = false;
+constexpr int kTagResult = 17;
+
+long EnvLong(const char* name) {
+  const char* v = std::getenv(name);
+  return v ? std::strtol(v, nullptr, 10) : 0;
+}
+
+#ifdef UVS_HAVE_MPI
+void SendText(const std::string& text, int to, int tag) {
+  MPI_Send(text.data(), static_cast<int>(text.size()), MPI_CHAR, to, tag, MPI_COMM_WORLD);
+}
+std::string ReceiveText(const MPI_Status& probed) {
+  int count = 0;
+  MPI_Get_count(&probed, MPI_CHAR, &count);
+  std::string text(static_cast<std::size_t>(count), '\0');
+  MPI_Recv(text.data(), count, MPI_CHAR, probed.MPI_SOURCE, probed.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+  return text;
+}
+#endif
+
+// "id\nresult": one message per finished item.
+std::string Pack(long id, const std::string& result) { return std::to_string(id) + "\n" + result; }
+std::pair<long, std::string> Unpack(const std::string& m) {
+  const auto nl = m.find('\n');
+  return {std::strtol(m.substr(0, nl).c_str(), nullptr, 10), m.substr(nl + 1)};
+}
+
+}  // namespace
+
+bool MpiBuilt() {
+#ifdef UVS_HAVE_MPI
+  return true;
+#else
+  return false;
+#endif
+}
+
+bool LaunchedAsRanks() {
+  return EnvLong("OMPI_COMM_WORLD_SIZE") > 1 || EnvLong("PMI_SIZE") > 1 || EnvLong("PMIX_SIZE") > 1 ||
+         (std::getenv("PMIX_RANK") && EnvLong("SLURM_NTASKS") > 1);
+}
+
+void StartCluster(int* argc, char*** argv) {
+  if (g_started) return;
+  g_started = true;
+#ifdef UVS_HAVE_MPI
+  if (!LaunchedAsRanks()) return;
+  int provided = 0;
+  MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);  // only the calling thread talks MPI
+  MPI_Comm_rank(MPI_COMM_WORLD, &g_cluster.rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &g_cluster.size);
+  g_cluster.mpi = true;
+#endif
+}
+
+void StopCluster() {
+  if (g_stopped || !g_cluster.mpi) return;
+  g_stopped = true;
+#ifdef UVS_HAVE_MPI
+  MPI_Finalize();
+#endif
+}
+
+const Cluster& ThisCluster() { return g_cluster; }
+
+std::string BroadcastText(const std::string& text) {
+#ifdef UVS_HAVE_MPI
+  if (g_cluster.mpi && g_cluster.size > 1) {
+    long n = static_cast<long>(text.size());
+    MPI_Bcast(&n, 1, MPI_LONG, 0, MPI_COMM_WORLD);
+    std::string out = g_cluster.rank == 0 ? text : std::string(static_cast<std::size_t>(n), '\0');
+    MPI_Bcast(out.data(), static_cast<int>(n), MPI_CHAR, 0, MPI_COMM_WORLD);
+    return out;
+  }
+#endif
+  return text;
+}
+
+void OnRankZero(const std::function<void()>& f) {
+  std::exception_ptr error;
+  std::string message;
+  if (g_cluster.rank == 0) {
+    try {
+      f();
+    } catch (const std::exception& e) {
+      error = std::current_exception();
+      message = e.what();
+      if (message.empty()) message = "failed";
+    }
+  }
+  message = BroadcastText(message);
+  if (error) std::rethrow_exception(error);
+  if (!message.empty()) throw std::runtime_error("rank 0: " + message);
+}
+
+int ResolveThreads(int threads) {
+  if (threads > 0) return threads;
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  long local = EnvLong("OMPI_COMM_WORLD_LOCAL_SIZE");
+  if (local <= 0) local = EnvLong("SLURM_NTASKS_PER_NODE");
+  if (local <= 0 && g_cluster.size > 1) local = g_cluster.size;
+  return std::max(1, cores / static_cast<int>(std::max(1L, local)));
+}
+
+void Execute(const std::vector<long>& items, int threads, const std::function<std::string(long)>& work,
+             const std::function<void(long, const std::string&)>& done) {
+  const Cluster& c = g_cluster;
+  std::vector<long> mine;
+  for (std::size_t k = 0; k < items.size(); ++k)
+    if (static_cast<int>(k % c.size) == c.rank) mine.push_back(items[k]);
+
+  std::mutex mu;
+  std::condition_variable cv;
+  std::deque<std::pair<long, std::string>> ready;
+  std::size_t next = 0;
+  std::atomic<bool> stop{false};
+  std::exception_ptr error;
+  auto worker = [&] {
+    for (;;) {
+      long id;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        if (stop || next >= mine.size()) return;
+        id = mine[next++];
+      }
+      try {
+        std::string r = work(id);
+        std::lock_guard<std::mutex> lock(mu);
+        ready.emplace_back(id, std::move(r));
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mu);
+        if (!error) error = std::current_exception();
+        stop = true;
+      }
+      cv.notify_one();
+    }
+  };
+  std::vector<std::thread> pool;
+  const int nt = std::max(1, std::min<int>(std::max(1, threads), static_cast<int>(mine.size())));
+  for (int t = 0; t < nt && !mine.empty(); ++t) pool.emplace_back(worker);
+
+  // This thread: hands results on (rank 0: to `done`; others: to rank 0).
+  const std::size_t expected = c.rank == 0 ? items.size() : mine.size();
+  std::size_t handled = 0;
+  try {
+    while (handled < expected) {
+      std::deque<std::pair<long, std::string>> batch;
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        cv.wait_for(lock, std::chrono::milliseconds(c.size > 1 ? 2 : 200), [&] { return !ready.empty() || stop; });
+        if (error) break;
+        batch.swap(ready);
+      }
+      for (auto& [id, r] : batch) {
+        ++handled;
+        if (c.rank == 0) done(id, r);
+#ifdef UVS_HAVE_MPI
+        else SendText(Pack(id, r), 0, kTagResult);
+#endif
+      }
+#ifdef UVS_HAVE_MPI
+      if (c.rank == 0 && c.size > 1) {
+        for (;;) {
+          int flag = 0;
+          MPI_Status st;
+          MPI_Iprobe(MPI_ANY_SOURCE, kTagResult, MPI_COMM_WORLD, &flag, &st);
+          if (!flag) break;
+          const auto [id, r] = Unpack(ReceiveText(st));
+          ++handled;
+          done(id, r);
+        }
+      }
+#endif
+    }
+  } catch (...) {
+    std::lock_guard<std::mutex> lock(mu);
+    if (!error) error = std::current_exception();
+    stop = true;
+  }
+  for (std::thread& t : pool) t.join();
+  if (error) {
+#ifdef UVS_HAVE_MPI
+    if (c.size > 1) {
+      try {
+        std::rethrow_exception(error);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "uvs: error on rank %d: %s\n", c.rank, e.what());
+      }
+      MPI_Abort(MPI_COMM_WORLD, 3);
+    }
+#endif
+    std::rethrow_exception(error);
+  }
+}
+
+std::vector<std::string> ExecuteAll(const std::vector<long>& items, int threads,
+                                    const std::function<std::string(long)>& work) {
+  std::map<long, std::string> got;
+  Execute(items, threads, work, [&](long id, const std::string& r) { got[id] = r; });
+  std::string packed;
+  if (g_cluster.rank == 0)
+    for (long id : items) {
+      const std::string& r = got.at(id);
+      packed += std::to_string(r.size()) + ":" + r;
+    }
+  packed = BroadcastText(packed);
+  std::vector<std::string> out;
+  std::size_t pos = 0;
+  while (pos < packed.size()) {
+    const std::size_t colon = packed.find(':', pos);
+    const std::size_t n = std::stoul(packed.substr(pos, colon - pos));
+    out.push_back(packed.substr(colon + 1, n));
+    pos = colon + 1 + n;
+  }
+  if (out.size() != items.size()) throw std::logic_error("ExecuteAll: results lost");
+  return out;
+}
+
+}  // namespace uvs

@@ -1,0 +1,268 @@
+#include "io/campaign_io.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "io/errors.hpp"
+#include "io/json_util.hpp"
+#include "io/scenario_io.hpp"
+
+namespace uvs {
+namespace {
+
+constexpr const char* kIdentityFormat = "uvs campaign 1";
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The text up to the last newline: a line cut by a kill is not a row.
+std::string CompleteLines(const std::string& text) {
+  const auto nl = text.rfind('\n');
+  return nl == std::string::npos ? std::string() : text.substr(0, nl + 1);
+}
+
+std::string Join(const std::vector<std::string>& v, const char* sep) {
+  std::string s;
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + v[i];
+  return s;
+}
+
+std::vector<std::string> Split(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : line) {
+    if (c == ',') {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+std::vector<RunRow> ReadRows(const std::string& path, std::vector<std::string>* columns, bool header_given) {
+  std::stringstream in(CompleteLines(Slurp(path)));
+  std::vector<RunRow> rows;
+  std::set<long> seen;
+  std::string line;
+  int lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (lineno == 1) {
+      if (header_given && line != Join(*columns, ","))
+        throw InputError(path, 1, "", "the header " + Join(*columns, ","), '"' + line + '"');
+      *columns = Split(line);
+      if (columns->empty() || columns->front() != "run")
+        throw InputError(path, 1, "", "a runs.csv header starting with run", '"' + line + '"');
+      continue;
+    }
+    RunRow r = ParseRowLine(line);
+    if (r.fields.size() != columns->size())
+      throw InputError(path, lineno, "", std::to_string(columns->size()) + " fields",
+                       std::to_string(r.fields.size()));
+    if (r.run < 0) throw InputError(path, lineno, "run", "a run index >= 0", '"' + r.fields[0] + '"');
+    if (!seen.insert(r.run).second) throw InputError(path, lineno, "run", "each run once", "run " + r.fields[0] + " again");
+    rows.push_back(std::move(r));
+  }
+  if (lineno == 0 && !header_given) throw InputError(path, 0, "", "a runs.csv with its header", "an empty file");
+  return rows;
+}
+
+}  // namespace
+
+std::string WorstRunPath(long run) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "worst/run-%05ld.toml", run);
+  return buf;
+}
+
+Scenario CampaignPlan::ScenarioOf(long run) const {
+  const std::vector<Draw> draws = Draws(run);
+  std::vector<std::string> overrides;
+  for (const Draw& d : draws) overrides.push_back(d.Override());
+  try {
+    return ParseScenario(base_toml, "campaign run " + std::to_string(run), overrides);
+  } catch (const InputError& e) {
+    std::string given;
+    for (const VarySpec& s : specs)
+      if (s.key == e.key()) given = s.text;
+    throw InputError(given.empty() ? "--vary" : "--vary " + given, 0, e.key(), e.expected(),
+                     e.found() + " (run " + std::to_string(run) + ")");
+  }
+}
+
+std::vector<long> CampaignPlan::ShardRuns() const {
+  std::vector<long> runs;
+  for (long r = 0; r < options.runs; ++r)
+    if (options.InShard(r)) runs.push_back(r);
+  return runs;
+}
+
+CampaignPlan MakeCampaignPlan(const Scenario& base, const CampaignOptions& o) {
+  CampaignPlan p;
+  p.options = o;
+  p.base_toml = ScenarioToToml(base);
+  p.specs = o.Specs();
+  for (const VarySpec& s : p.specs) {
+    KeyValue v;
+    if (s.NeedsBase()) {
+      if (!ReadScenarioNumbers(p.base_toml, s.key, &v))
+        throw InputError("--vary " + s.text, 0, s.key, "a key with a numeric value in the scenario (the base it varies)",
+                         "no such value");
+      std::string why;
+      if (!CheckBase(s, v, &why)) throw InputError("--vary " + s.text, 0, s.key, why, "another shape");
+    }
+    p.bases.push_back(v);
+  }
+  p.columns = RunColumns(p.specs, base.robot.n());
+  for (long run : p.ShardRuns()) p.ScenarioOf(run);  // every run's scenario is valid, before any run
+  return p;
+}
+
+nlohmann::json CampaignIdentityJson(const CampaignPlan& plan) {
+  const CampaignOptions& o = plan.options;
+  nlohmann::json j;
+  j["format"] = kIdentityFormat;
+  j["runs"] = o.runs;
+  j["seed"] = o.seed;
+  j["verify"] = o.verify;
+  nlohmann::json vary = nlohmann::json::array();
+  for (const VarySpec& s : o.vary) vary.push_back(s.text);
+  j["vary"] = vary;
+  j["perturb_intrinsics_pct"] = o.perturb_intrinsics_pct;
+  j["perturb_rotation_deg"] = o.perturb_rotation_deg;
+  j["perturb_translation_m"] = o.perturb_translation_m;
+  j["columns"] = plan.columns;
+  j["shard"] = {{"index", o.shard_index}, {"count", o.shard_count}};
+  j["scenario"] = plan.base_toml;
+  return j;
+}
+
+void CheckCampaignIdentity(const std::string& path, const nlohmann::json& stored, const nlohmann::json& now,
+                           bool ignore_shard) {
+  for (const auto& [key, value] : now.items()) {
+    if (ignore_shard && key == "shard") continue;
+    if (!stored.contains(key))
+      throw InputError(path, 0, key, "the campaign's " + key + " (" + value.dump() + ")", "no value");
+    if (stored[key] != value) {
+      const std::string found = key == "scenario" ? "another scenario" : stored[key].dump();
+      throw InputError(path, 0, key, "the same " + key + " in every part of one campaign (" +
+                                         (key == "scenario" ? std::string("this scenario") : value.dump()) + ")",
+                       found);
+    }
+  }
+}
+
+nlohmann::json ReadCampaignIdentity(const std::string& dir) {
+  const std::string path = dir + "/campaign_options.json";
+  if (!std::filesystem::exists(path))
+    throw InputError(path, 0, "", "a campaign folder (campaign_options.json)", "no such file");
+  try {
+    nlohmann::json j = nlohmann::json::parse(Slurp(path));
+    if (!j.is_object() || j.value("format", "") != kIdentityFormat)
+      throw InputError(path, 0, "format", std::string("\"") + kIdentityFormat + "\"", j.value("format", "none"));
+    return j;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, 0, "", "a JSON file", e.what());
+  }
+}
+
+RunsCsv::RunsCsv(const std::string& path, const std::vector<std::string>& columns) : path_(path) {
+  const std::string text = std::filesystem::exists(path) ? Slurp(path) : std::string();
+  const std::string complete = CompleteLines(text);
+  if (!complete.empty()) {
+    std::vector<std::string> c = columns;
+    ReadRows(path, &c, true);  // the header and every row checked before appending
+    if (complete.size() != text.size()) {
+      std::error_code ec;
+      std::filesystem::resize_file(path, complete.size(), ec);
+      if (ec) throw std::runtime_error("cannot drop the cut last line of " + path + ": " + ec.message());
+    }
+    return;
+  }
+  std::ofstream out(path, std::ios::trunc);
+  out << Join(columns, ",") << "\n";
+  out.flush();
+  if (!out) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+}
+
+void RunsCsv::Append(const RunRow& row) {
+  std::ofstream out(path_, std::ios::app);
+  out << RowLine(row) << "\n";
+  out.flush();
+  if (!out) throw std::runtime_error("cannot append run " + std::to_string(row.run) + " to " + path_ + ": " +
+                                     (errno ? std::strerror(errno) : "write error"));
+}
+
+std::vector<RunRow> ReadRunsCsv(const std::string& path, const std::vector<std::string>& columns) {
+  if (!std::filesystem::exists(path)) return {};
+  std::vector<std::string> c = columns;
+  return ReadRows(path, &c, true);
+}
+
+std::vector<RunRow> ReadRunsCsvAny(const std::string& path, std::vector<std::string>* columns) {
+  if (!std::filesystem::exists(path)) throw InputError(path, 0, "", "a campaign's runs.csv", "no such file");
+  return ReadRows(path, columns, false);
+}
+
+std::string RowLine(const RunRow& row) { return Join(row.fields, ","); }
+
+RunRow ParseRowLine(const std::string& line) {
+  RunRow r;
+  r.fields = Split(line);
+  char* end = nullptr;
+  const long run = std::strtol(r.fields[0].c_str(), &end, 10);
+  r.run = !r.fields[0].empty() && *end == '\0' ? run : -1;
+  return r;
+}
+
+CampaignSummary WriteCampaignResults(const CampaignPlan& plan, std::vector<RunRow> rows, double wall_time_s,
+                                     long runs_made,
+                                     const std::function<void(const std::string&, const std::string&)>& write) {
+  std::sort(rows.begin(), rows.end(), [](const RunRow& a, const RunRow& b) { return a.run < b.run; });
+  CampaignSummary s = Summarize(plan.columns, rows);
+  s.wall_time_s = wall_time_s;
+  s.runs_per_second = wall_time_s > 0 ? runs_made / wall_time_s : 0.0;
+  auto row_of = [&](long run) -> const RunRow& {
+    return *std::lower_bound(rows.begin(), rows.end(), run, [](const RunRow& r, long v) { return r.run < v; });
+  };
+  nlohmann::json worst = nlohmann::json::array();
+  std::set<long> written;
+  for (const WorstRun& w : s.worst) {
+    const RunRow& r = row_of(w.run);
+    nlohmann::json row = nlohmann::json::object();
+    for (std::size_t i = 0; i < plan.columns.size(); ++i) row[plan.columns[i]] = r.fields[i];
+    worst.push_back({{"run", w.run}, {"why", w.why}, {"row", row}, {"scenario", WorstRunPath(w.run)}});
+    if (written.insert(w.run).second) write(WorstRunPath(w.run), ScenarioToToml(plan.ScenarioOf(w.run)));
+  }
+  nlohmann::json j;
+  j["runs"] = s.runs;
+  j["converged"] = s.converged;
+  j["success_rate"] = s.success_rate;
+  j["success_ci95"] = {s.success_ci95.first, s.success_ci95.second};
+  j["convergence_time_s"] = {{"p05", JsonNumber(s.p05)}, {"p50", JsonNumber(s.p50)}, {"p95", JsonNumber(s.p95)}};
+  j["worst"] = worst;
+  nlohmann::json options = CampaignIdentityJson(plan);
+  options.erase("scenario");  // in campaign_options.json; here its name
+  options["scenario_name"] = ParseScenario(plan.base_toml, "campaign").name;
+  j["options"] = options;
+  j["seed"] = plan.options.seed;
+  j["wall_time_s"] = s.wall_time_s;
+  j["runs_per_second"] = s.runs_per_second;
+  write("campaign.json", JsonFileText(j));
+  return s;
+}
+
+}  // namespace uvs

@@ -1,0 +1,223 @@
+// uvs campaign end to end (issue 17): the same rows however the runs are spread (threads, MPI
+// ranks, shards merged), a worst run reproduced alone, a resume after SIGKILL, and input
+// errors before any run. Short runs (thesis-sim1 cut to a few seconds) keep it within CI.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "tests/common/files.hpp"
+#include "tests/common/uvs_command.hpp"
+
+namespace uvs {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Durations chosen so that some runs converge and some do not (checked below): the rows then
+// exercise both branches of every column.
+const std::string kCampaign =
+    "campaign --preset thesis-sim1 --set sim.duration=4 --runs 9 --seed 3 --perturb-intrinsics 20 "
+    "--perturb-rotation 15 --vary gains.K1=relative(50)";
+
+std::vector<std::string> SplitLine(const std::string& line) {
+  std::vector<std::string> f;
+  std::stringstream ss(line);
+  for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+  if (!line.empty() && line.back() == ',') f.push_back("");
+  return f;
+}
+
+// runs.csv sorted by run, wall_time_s (the one column allowed to differ) blanked.
+std::vector<std::string> Rows(const std::string& dir) {
+  std::stringstream in(Slurp(dir + "/runs.csv"));
+  std::string header;
+  std::getline(in, header);
+  const std::vector<std::string> cols = SplitLine(header);
+  const auto wall = std::find(cols.begin(), cols.end(), "wall_time_s") - cols.begin();
+  std::vector<std::pair<long, std::string>> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> f = SplitLine(line);
+    EXPECT_EQ(f.size(), cols.size()) << line;
+    if (wall < static_cast<long>(f.size())) f[wall] = "";
+    std::string joined;
+    for (const std::string& x : f) joined += x + ",";
+    rows.push_back({std::stol(f[0]), joined});
+  }
+  std::sort(rows.begin(), rows.end());
+  std::vector<std::string> out = {header};
+  for (const auto& r : rows) out.push_back(r.second);
+  return out;
+}
+
+nlohmann::json Numbers(const std::string& dir) {
+  nlohmann::json j = nlohmann::json::parse(Slurp(dir + "/campaign.json"));
+  j.erase("wall_time_s");
+  j.erase("runs_per_second");
+  for (auto& w : j["worst"]) w["row"].erase("wall_time_s");
+  return j;
+}
+
+class CampaignCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new std::string(TempDir("uvs_campaign_"));
+    const CommandResult r = RunUvs(kCampaign + " --threads 1 -o " + *dir_ + "/t1");
+    ASSERT_EQ(r.code, 0) << r.err;
+  }
+  static std::string Dir() { return *dir_; }
+  static std::string* dir_;
+};
+std::string* CampaignCli::dir_ = nullptr;
+
+TEST_F(CampaignCli, RowsAndSummaryAreWhatTheIssueLists) {
+  const std::vector<std::string> rows = Rows(Dir() + "/t1");
+  ASSERT_EQ(rows.size(), 10u);
+  for (const char* c : {"run", "gains.K1", "estimate.au", "estimate.R.angle_deg", "estimate_intrinsics_error",
+                        "estimate_rotation_deg", "status", "converged", "final_error_px", "convergence_time_s",
+                        "max_tau1", "max_tau2", "theta_angle_deg", "diagnosis", "verify", "wall_time_s"})
+    EXPECT_NE(rows[0].find(c), std::string::npos) << c;
+  const nlohmann::json j = nlohmann::json::parse(Slurp(Dir() + "/t1/campaign.json"));
+  EXPECT_EQ(j["runs"], 9);
+  const int converged = j["converged"];
+  EXPECT_GT(converged, 0) << "the durations should leave both outcomes";
+  EXPECT_LT(converged, 9) << "the durations should leave both outcomes";
+  EXPECT_LE(j["success_ci95"][0].get<double>(), j["success_rate"].get<double>());
+  EXPECT_GE(j["success_ci95"][1].get<double>(), j["success_rate"].get<double>());
+  EXPECT_LE(j["convergence_time_s"]["p05"].get<double>(), j["convergence_time_s"]["p50"].get<double>());
+  EXPECT_LE(j["convergence_time_s"]["p50"].get<double>(), j["convergence_time_s"]["p95"].get<double>());
+  EXPECT_EQ(j["worst"].size(), 9u + converged);
+  for (const auto& w : j["worst"]) EXPECT_TRUE(fs::exists(Dir() + "/t1/" + w["scenario"].get<std::string>()));
+}
+
+TEST_F(CampaignCli, SameRowsWithTwoThreadsMpiRanksAndMergedShards) {
+  const std::string d = Dir();
+  const CommandResult t2 = RunUvs(kCampaign + " --threads 2 -o " + d + "/t2");
+  ASSERT_EQ(t2.code, 0) << t2.err;
+  EXPECT_EQ(Rows(d + "/t1"), Rows(d + "/t2"));
+  EXPECT_EQ(Numbers(d + "/t1"), Numbers(d + "/t2"));
+
+  std::string shards;
+  for (int i = 1; i <= 3; ++i) {
+    const std::string s = d + "/s" + std::to_string(i);
+    const CommandResult r = RunUvs(kCampaign + " --shard " + std::to_string(i) + "/3 -o " + s);
+    ASSERT_EQ(r.code, 0) << r.err;
+    shards = s + " " + shards;  // any order
+  }
+  const CommandResult m = RunUvs("campaign merge " + shards + "-o " + d + "/merged");
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_EQ(Rows(d + "/t1"), Rows(d + "/merged"));
+  EXPECT_EQ(Numbers(d + "/t1"), Numbers(d + "/merged"));
+
+#ifdef UVS_MPIEXEC
+  // As root Open MPI needs --allow-run-as-root; two ranks on CI's two cores, --oversubscribe.
+  const CommandResult mpi = RunUvs(kCampaign + " --threads 1 -o " + d + "/mpi", std::string(UVS_MPIEXEC) +
+                                   " --allow-run-as-root --oversubscribe -np 2 ");
+  ASSERT_EQ(mpi.code, 0) << mpi.err;
+  EXPECT_NE(mpi.err.find("x 2 rank(s)"), std::string::npos) << mpi.err;
+  EXPECT_EQ(Rows(d + "/t1"), Rows(d + "/mpi"));
+  EXPECT_EQ(Numbers(d + "/t1"), Numbers(d + "/mpi"));
+#else
+  // Without MPI a process started as one of several ranks says so, before any run.
+  const CommandResult mpi = RunUvs(kCampaign + " -o " + d + "/mpi", "OMPI_COMM_WORLD_SIZE=2 ");
+  EXPECT_EQ(mpi.code, 2);
+  EXPECT_NE(mpi.err.find("MPI is absent"), std::string::npos) << mpi.err;
+  EXPECT_FALSE(fs::exists(d + "/mpi"));
+#endif
+}
+
+TEST_F(CampaignCli, AWorstRunsScenarioSimulatesToItsFinalError) {
+  const nlohmann::json j = nlohmann::json::parse(Slurp(Dir() + "/t1/campaign.json"));
+  for (int k : {0, static_cast<int>(j["worst"].size()) - 1}) {
+    const nlohmann::json& w = j["worst"][k];
+    const std::string out = Dir() + "/alone" + std::to_string(k);
+    const CommandResult r = RunUvs("simulate " + Dir() + "/t1/" + w["scenario"].get<std::string>() + " -o " + out);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json s = nlohmann::json::parse(Slurp(out + "/summary.json"));
+    // The same computation on the same scenario (17-digit TOML reads back exactly): equal.
+    EXPECT_EQ(s["final_error_px"].get<double>(), std::stod(w["row"]["final_error_px"].get<std::string>()));
+  }
+}
+
+TEST_F(CampaignCli, ResumeAfterSigkillGivesTheUninterruptedCampaign) {
+  const std::string d = Dir() + "/killed";
+  const std::string args = "campaign --preset thesis-sim1 --set sim.duration=4 --runs 30 --seed 3 --threads 1 "
+                           "--perturb-rotation 15";
+  const std::string pidfile = Dir() + "/pid";
+  ASSERT_EQ(std::system((UvsExe() + " " + args + " -o " + d + " >/dev/null 2>&1 & echo $! > " + pidfile).c_str()), 0);
+  // Keyed on events, not delays: kill once 3 rows are in runs.csv (the process then has more to do).
+  const auto t0 = std::chrono::steady_clock::now();
+  auto rows_now = [&] {
+    const std::string t = Slurp(d + "/runs.csv");
+    return std::count(t.begin(), t.end(), '\n') - 1;
+  };
+  while (rows_now() < 3 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120))
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  const pid_t pid = std::stoi(Slurp(pidfile));
+  ASSERT_EQ(kill(pid, SIGKILL), 0);
+  ASSERT_FALSE(fs::exists(d + "/campaign.json")) << "finished before the kill";
+  const long before = rows_now();
+  ASSERT_LT(before, 30);
+  // A cut last line, as a kill in the middle of a write leaves it: dropped and made again.
+  { std::ofstream(d + "/runs.csv", std::ios::app) << "29,0.1"; }
+  const CommandResult r = RunUvs("campaign --resume " + d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find(std::to_string(30 - before) + " of 30 runs to make"), std::string::npos) << r.err;
+  const CommandResult whole = RunUvs(args + " --threads 2 -o " + Dir() + "/whole");
+  ASSERT_EQ(whole.code, 0) << whole.err;
+  EXPECT_EQ(Rows(d), Rows(Dir() + "/whole"));
+  EXPECT_EQ(Numbers(d), Numbers(Dir() + "/whole"));
+}
+
+TEST_F(CampaignCli, BadVaryIsAnInputErrorBeforeAnyRun) {
+  const std::string base = "campaign --preset thesis-sim1 --set sim.duration=1 --runs 5 ";
+  const std::pair<std::string, std::string> cases[] = {
+      {"--vary gains.Kx=uniform(1,2)", "Kx"},                 // an unknown key
+      {"--vary gains.K1=gauss(1,2)", "distribution"},         // an unknown distribution
+      {"--vary gains.K1=uniform(2,1)", "a < b"},               // a bad range
+      {"--vary sim.duration=uniform(-2,-1)", "sim.duration"},  // values the scenario cannot take
+      {"--vary gains.K1=rotation(10)", "3x3"},                 // a rotation of a number
+      {"--vary estimate.nothing=relative(10)", "estimate.nothing"},
+      {"--shard 4/3", "--shard"},
+  };
+  for (const auto& [flags, says] : cases) {
+    const std::string out = Dir() + "/bad";
+    const CommandResult r = RunUvs(base + flags + " -o " + out);
+    EXPECT_EQ(r.code, 2) << flags << "\n" << r.err;
+    EXPECT_NE(r.err.find(says), std::string::npos) << flags << "\n" << r.err;
+    EXPECT_FALSE(fs::exists(out)) << flags;
+  }
+}
+
+TEST_F(CampaignCli, MergingShardsOfDifferentCampaignsIsAnInputError) {
+  const std::string d = Dir() + "/mm";
+  const std::string base = "campaign --preset thesis-sim1 --set sim.duration=1 --runs 4 --perturb-rotation 5 ";
+  ASSERT_EQ(RunUvs(base + "--seed 1 --shard 1/2 -o " + d + "1").code, 0);
+  ASSERT_EQ(RunUvs(base + "--seed 1 --shard 2/2 -o " + d + "2").code, 0);
+  ASSERT_EQ(RunUvs(base + "--seed 2 --shard 2/2 -o " + d + "2b").code, 0);
+  ASSERT_EQ(RunUvs(base + "--seed 1 --shard 1/3 -o " + d + "3").code, 0);
+  const std::pair<std::string, std::string> cases[] = {
+      {d + "1 " + d + "2b", "seed"},       // another seed
+      {d + "1", "missing"},                // a shard missing
+      {d + "1 " + d + "1 " + d + "2", "each shard once"},
+      {d + "1 " + d + "3", "shard"},       // another K
+  };
+  for (const auto& [dirs, says] : cases) {
+    const CommandResult r = RunUvs("campaign merge " + dirs + " -o " + d + "out");
+    EXPECT_EQ(r.code, 2) << dirs << "\n" << r.err;
+    EXPECT_NE(r.err.find(says), std::string::npos) << dirs << "\n" << r.err;
+    EXPECT_FALSE(fs::exists(d + "out")) << dirs;
+  }
+  EXPECT_EQ(RunUvs("campaign merge " + d + "2 " + d + "1 -o " + d + "out").code, 0);
+}
+
+}  // namespace
+}  // namespace uvs
