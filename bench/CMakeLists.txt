@@ -10,7 +10,7 @@ target_link_libraries(bench_verify PRIVATE uvs_verify uvs_io benchmark::benchmar
 # uvs campaign's 1000-run goal (issue 17): the executable, with threads and under mpirun.
 add_executable(bench_campaign bench_campaign.cpp)
 target_compile_definitions(bench_campaign PRIVATE UVS_EXE="$<TARGET_FILE:uvs>")
-if(MPI_C_FOUND AND MPIEXEC_EXECUTABLE)
+if(MPI_CXX_FOUND AND MPIEXEC_EXECUTABLE)
   target_compile_definitions(bench_campaign PRIVATE UVS_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()
 target_link_libraries(bench_campaign PRIVATE benchmark::benchmark nlohmann_json::nlohmann_json)

@@ -548,8 +548,8 @@ int main(int argc, char** argv) {
   campaign->add_option("--resume", ca.resume, "continue the campaign in this folder (the runs in its runs.csv are skipped)");
   campaign->add_flag("--force", ca.force, "replace whatever is at the -o path, even if uvs did not write it");
   CLI::Option* o_runs = campaign->add_option("--runs", ca.runs, "number of runs N")->check(CLI::PositiveNumber);
-  campaign->add_option("--seed", ca.seed, "campaign seed: run r draws from (seed, r) only (default 1)");
-  campaign->add_option("--threads", ca.threads, "threads of this process (default: all cores; under MPI, divided between the ranks of a machine)")
+  CLI::Option* o_seed = campaign->add_option("--seed", ca.seed, "campaign seed: run r draws from (seed, r) only (default 1)");
+  CLI::Option* o_threads = campaign->add_option("--threads", ca.threads, "threads of this process (default: all cores; under MPI, divided between the ranks of a machine)")
       ->check(CLI::PositiveNumber);
   campaign->add_option("--vary", ca.vary,
                        "perturb a scenario value: KEY=uniform(a,b) | normal(mu,sigma) | relative(pct) | rotation(deg) | offset(m) | choice(a,b,..)")
@@ -557,11 +557,11 @@ int main(int argc, char** argv) {
   campaign->add_flag("--verify", ca.verify, "also verify each run (no certificate)");
   campaign->add_option("--shard", ca.shard, "make only shard I of K (run r is in shard (r mod K) + 1), e.g. a Slurm array task")
       ->type_name("I/K");
-  campaign->add_option("--perturb-intrinsics", ca.perturb_intrinsics, "estimate.au, av, u0, v0 x (1 + U(-PCT, PCT) %), as uvs tune")
+  CLI::Option* o_pi = campaign->add_option("--perturb-intrinsics", ca.perturb_intrinsics, "estimate.au, av, u0, v0 x (1 + U(-PCT, PCT) %), as uvs tune")
       ->check(CLI::NonNegativeNumber & kFinite);
-  campaign->add_option("--perturb-rotation", ca.perturb_rotation, "estimate.R rotated by up to DEG about a random axis, as uvs tune")
+  CLI::Option* o_pr = campaign->add_option("--perturb-rotation", ca.perturb_rotation, "estimate.R rotated by up to DEG about a random axis, as uvs tune")
       ->check(CLI::NonNegativeNumber & kFinite);
-  campaign->add_option("--perturb-translation", ca.perturb_translation, "estimate.t moved by up to M m in a random direction, as uvs tune")
+  CLI::Option* o_pt = campaign->add_option("--perturb-translation", ca.perturb_translation, "estimate.t moved by up to M m in a random direction, as uvs tune")
       ->check(CLI::NonNegativeNumber & kFinite);
   std::vector<std::string> merge_dirs;
   std::string merge_out;
@@ -601,8 +601,19 @@ int main(int argc, char** argv) {
         const uvs::Scenario s = uvs_cli::ArgsFromIdentity(uvs::ReadCampaignIdentity(ca.resume), ca.resume, &ca);
         return uvs_cli::RunCampaign(ca, s);
       }
-      if (o_runs->count() == 0) throw uvs::InputError("uvs campaign", 0, "", "--runs N", "no --runs");
       const uvs::Scenario s = camp_src.Load();
+      // The scenario's [campaign] table, where no flag says otherwise.
+      const uvs::CampaignTable t = camp_src.file.empty() ? uvs::CampaignTable{}
+                                                         : uvs::ReadCampaignTable(Slurp(camp_src.file), camp_src.file);
+      if (!o_runs->count() && t.runs) ca.runs = static_cast<long>(*t.runs);
+      if (!o_seed->count() && t.seed) ca.seed = static_cast<unsigned long long>(*t.seed);
+      if (!o_threads->count() && t.threads) ca.threads = static_cast<int>(*t.threads);
+      if (!ca.verify && t.verify) ca.verify = *t.verify;
+      if (ca.vary.empty()) ca.vary = t.vary;
+      if (!o_pi->count() && t.perturb_intrinsics) ca.perturb_intrinsics = *t.perturb_intrinsics;
+      if (!o_pr->count() && t.perturb_rotation) ca.perturb_rotation = *t.perturb_rotation;
+      if (!o_pt->count() && t.perturb_translation) ca.perturb_translation = *t.perturb_translation;
+      if (ca.runs <= 0) throw uvs::InputError("uvs campaign", 0, "", "--runs N (or campaign.runs)", "neither");
       if (!quiet) PrintWarnings(s);
       return uvs_cli::RunCampaign(ca, s);
     }

@@ -113,7 +113,7 @@ std::vector<long> CampaignPlan::ShardRuns() const {
 CampaignPlan MakeCampaignPlan(const Scenario& base, const CampaignOptions& o) {
   CampaignPlan p;
   p.options = o;
-  p.base_toml = ScenarioToToml(base);
+  p.base_toml = ScenarioToToml(base);  // without [campaign] (a Scenario does not keep it)
   p.specs = o.Specs();
   for (const VarySpec& s : p.specs) {
     KeyValue v;

@@ -433,6 +433,32 @@ void CheckDepths(const Reader& rd, const toml::table& task, Scenario* s) {
   }
 }
 
+// [campaign]: uvs campaign's options (each checked here, where its line is known).
+void ReadCampaignTableAt(const Reader& rd, const toml::node* node, CampaignTable* c) {
+  if (!node->is_table()) rd.Fail(node, "campaign", "a table [campaign]", Describe(*node));
+  const toml::table& t = *node->as_table();
+  rd.CheckKeys(t, "campaign", {"runs", "seed", "threads", "verify", "vary", "perturb_intrinsics", "perturb_rotation",
+                               "perturb_translation"});
+  if (t.get("runs")) c->runs = rd.Integer(t, "campaign", "runs", 0, 1, LLONG_MAX);
+  if (t.get("seed")) c->seed = rd.Integer(t, "campaign", "seed", 0, 0, LLONG_MAX);
+  if (t.get("threads")) c->threads = rd.Integer(t, "campaign", "threads", 0, 1, 4096);
+  if (t.get("verify")) c->verify = rd.Bool(t, "campaign", "verify", false);
+  if (t.get("perturb_intrinsics")) c->perturb_intrinsics = rd.InRange(t, "campaign", "perturb_intrinsics", 0, 0, 100);
+  if (t.get("perturb_rotation")) c->perturb_rotation = rd.InRange(t, "campaign", "perturb_rotation", 0, 0, 180);
+  if (t.get("perturb_translation")) c->perturb_translation = rd.NonNegative(t, "campaign", "perturb_translation", 0.0);
+  if (const toml::node* v = t.get("vary")) {
+    const toml::array* a = v->as_array();
+    if (!a) rd.Fail(v, "campaign.vary", "an array of \"KEY=DIST\" strings", Describe(*v));
+    for (const toml::node& e : *a) {
+      VarySpec spec;
+      std::string why;
+      if (!e.is_string()) rd.Fail(&e, "campaign.vary", "an array of \"KEY=DIST\" strings", Describe(e));
+      if (!ParseVary(e.value<std::string>().value(), &spec, &why)) rd.Fail(&e, "campaign.vary", why, Describe(e));
+      c->vary.push_back(spec.text);
+    }
+  }
+}
+
 void ApplyOverride(toml::table* root, const std::string& spec, std::set<std::string>* keys) {
   const auto eq = spec.find('=');
   if (eq == std::string::npos || eq == 0)
@@ -509,6 +535,18 @@ bool ReadScenarioNumbers(const std::string& text, const std::string& key, KeyVal
   return true;
 }
 
+CampaignTable ReadCampaignTable(const std::string& text, const std::string& source_name) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source_name);
+  } catch (const toml::parse_error& e) {
+    throw InputError(source_name, static_cast<int>(e.source().begin.line), "", "valid TOML", std::string(e.description()));
+  }
+  CampaignTable c;
+  if (const toml::node* n = root.get("campaign")) ReadCampaignTableAt(Reader(source_name, {}), n, &c);
+  return c;
+}
+
 Scenario ParseScenario(const std::string& text, const std::string& source_name,
                        const std::vector<std::string>& overrides, ScenarioNeeds needs) {
   CheckNonAsciiPlacement(text, source_name);
@@ -526,7 +564,7 @@ Scenario ParseScenario(const std::string& text, const std::string& source_name,
 
   Scenario s;
   rd.CheckKeys(root, "", {"name", "description", "robot", "camera", "estimate", "features", "task",
-                          "gains", "adaptation", "sim", "noise", "tune"});
+                          "gains", "adaptation", "sim", "noise", "tune", "campaign"});
   s.name = rd.String(root, "", "name", std::string("unnamed"));
   s.description = rd.String(root, "", "description", std::string());
   ReadRobot(rd, *rd.Table(root, "", "robot", true), &s);
@@ -554,6 +592,11 @@ Scenario ParseScenario(const std::string& text, const std::string& source_name,
         rd.Fail(&v, "tune." + key, expected, Describe(v));
       s.tune[key] = os.str();
     }
+  }
+
+  if (const toml::node* c = root.get("campaign")) {
+    CampaignTable checked;  // checked here, with its lines; uvs campaign reads it (ReadCampaignTable)
+    ReadCampaignTableAt(rd, c, &checked);
   }
 
   if (task && s.task.desired_pixels) {

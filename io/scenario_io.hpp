@@ -1,6 +1,7 @@
 // Scenario files (TOML, shared/spec/files.md) to and from uvs::Scenario.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,17 @@ Scenario LoadScenarioPreset(const std::string& name,
 /// or an array of equal rows (KeyValue's shapes). False when absent or not numbers. What
 /// `uvs campaign --vary KEY=relative(..)`/rotation()/offset() vary from.
 bool ReadScenarioNumbers(const std::string& text, const std::string& key, KeyValue* value);
+
+/// A scenario file's [campaign] table: the options of `uvs campaign` (flags win). Its keys
+/// are the flags' names without "--", with "_"; absent keys stay unset. ParseScenario checks
+/// the table; this reads it (InputError with the line on a bad value).
+struct CampaignTable {
+  std::optional<long long> runs, seed, threads;
+  std::optional<bool> verify;
+  std::vector<std::string> vary;  ///< KEY=DIST specs
+  std::optional<double> perturb_intrinsics, perturb_rotation, perturb_translation;
+};
+CampaignTable ReadCampaignTable(const std::string& text, const std::string& source_name);
 
 /// The scenario as resolved (presets expanded, defaults filled in) in the same TOML format;
 /// parsing the result gives back the same scenario.

@@ -219,5 +219,23 @@ TEST_F(CampaignCli, MergingShardsOfDifferentCampaignsIsAnInputError) {
   EXPECT_EQ(RunUvs("campaign merge " + d + "2 " + d + "1 -o " + d + "out").code, 0);
 }
 
+TEST_F(CampaignCli, OptionsFromTheScenariosCampaignTableFlagsWin) {
+  const std::string file = Dir() + "/with_table.toml";
+  std::ofstream(file) << Slurp(std::string(UVS_SOURCE_DIR) + "/scenarios/thesis-sim1.toml")
+                      << "\n[campaign]\nruns = 3\nseed = 3\nperturb_rotation = 15.0\n"
+                         "vary = [\"gains.K1=relative(50)\"]\n";
+  const CommandResult r = RunUvs("campaign " + file + " --set sim.duration=1 --runs 2 -o " + Dir() + "/table");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::vector<std::string> rows = Rows(Dir() + "/table");
+  EXPECT_EQ(rows.size(), 3u);  // --runs 2 wins over runs = 3
+  EXPECT_NE(rows[0].find("gains.K1"), std::string::npos);
+  EXPECT_NE(rows[0].find("estimate.R.angle_deg"), std::string::npos);
+  std::ofstream(file, std::ios::app) << "threads = 0\n";  // out of range: the file and line are named
+  const CommandResult bad = RunUvs("campaign " + file + " -o " + Dir() + "/table2");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("campaign.threads"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(Dir() + "/table2"));
+}
+
 }  // namespace
 }  // namespace uvs
