@@ -129,6 +129,11 @@ target_link_libraries(uvs_reports PUBLIC uvs_io PRIVATE uvs_campaigns nlohmann_j
 
 # ---- cli: the uvs executable
 add_executable(uvs cli/main.cpp cli/campaign_cmd.cpp)
+# MPI first on the link line: Ipopt's sequential MUMPS (libdmumps_seq) defines stub MPI_Init,
+# MPI_Comm_rank and MPI_Finalize; were it searched first, every rank would be rank 0.
+if(MPI_CXX_FOUND)
+  target_link_libraries(uvs PRIVATE MPI::MPI_CXX)
+endif()
 target_link_libraries(uvs PRIVATE uvs_reports uvs_io uvs_sim uvs_identify uvs_verify uvs_tune uvs_campaigns uvs_core CLI11::CLI11 Ceres::ceres)
 
 include(cmake/Install.cmake)

@@ -25,7 +25,6 @@ namespace {
 
 Cluster g_cluster;
 bool g_started = false, g_stopped = false;
-constexpr int kTagResult = 17;
 
 long EnvLong(const char* name) {
   const char* v = std::getenv(name);
@@ -33,6 +32,8 @@ long EnvLong(const char* name) {
 }
 
 #ifdef UVS_HAVE_MPI
+constexpr int kTagResult = 17;
+
 void SendText(const std::string& text, int to, int tag) {
   MPI_Send(text.data(), static_cast<int>(text.size()), MPI_CHAR, to, tag, MPI_COMM_WORLD);
 }
@@ -43,7 +44,6 @@ std::string ReceiveText(const MPI_Status& probed) {
   MPI_Recv(text.data(), count, MPI_CHAR, probed.MPI_SOURCE, probed.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
   return text;
 }
-#endif
 
 // "id\nresult": one message per finished item.
 std::string Pack(long id, const std::string& result) { return std::to_string(id) + "\n" + result; }
@@ -51,6 +51,7 @@ std::pair<long, std::string> Unpack(const std::string& m) {
   const auto nl = m.find('\n');
   return {std::strtol(m.substr(0, nl).c_str(), nullptr, 10), m.substr(nl + 1)};
 }
+#endif
 
 }  // namespace
 

@@ -19,6 +19,20 @@ std::string Number17(double v) {
   return s;
 }
 
+// The shortest text that reads back as v (spec texts: "relative(20)", not "relative(20.0)").
+std::string Shortest(double v) {
+  char buf[64];
+  if (v == std::floor(v) && std::abs(v) < 1e15) {
+    std::snprintf(buf, sizeof buf, "%.0f", v);
+    return buf;
+  }
+  for (int p = 1; p <= 17; ++p) {
+    std::snprintf(buf, sizeof buf, "%.*g", p, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
+}
+
 std::string Trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t");
   if (b == std::string::npos) return "";
@@ -153,9 +167,9 @@ std::vector<VarySpec> PerturbationSpecs(double intrinsics_pct, double rotation_d
     if (ParseVary(text, &s, &why)) specs.push_back(s);
   };
   if (intrinsics_pct > 0)
-    for (const char* k : {"au", "av", "u0", "v0"}) add(std::string("estimate.") + k + "=relative(" + Number17(intrinsics_pct) + ")");
-  if (rotation_deg > 0) add("estimate.R=rotation(" + Number17(rotation_deg) + ")");
-  if (translation_m > 0) add("estimate.t=offset(" + Number17(translation_m) + ")");
+    for (const char* k : {"au", "av", "u0", "v0"}) add(std::string("estimate.") + k + "=relative(" + Shortest(intrinsics_pct) + ")");
+  if (rotation_deg > 0) add("estimate.R=rotation(" + Shortest(rotation_deg) + ")");
+  if (translation_m > 0) add("estimate.t=offset(" + Shortest(translation_m) + ")");
   return specs;
 }
 

@@ -157,7 +157,8 @@ int RunCampaign(const CampaignArgs& a, const uvs::Scenario& s) {
                           "MPI is absent from this build (every rank would run the whole campaign): "
                           "install libopenmpi-dev and rebuild, or use --threads / --shard");
   const uvs::CampaignOptions o = OptionsFrom(a);
-  const uvs::CampaignPlan plan = uvs::MakeCampaignPlan(s, o);  // every run's scenario checked here
+  const uvs::CampaignPlan plan =  // every run's scenario checked here
+      uvs::MakeCampaignPlan(a.base_toml.empty() ? uvs::ScenarioToToml(s) : a.base_toml, o);
   const std::vector<uvs::RunRow> resumed = PrepareOnRankZero(a, dir, plan);
   std::set<long> have;
   for (const uvs::RunRow& r : resumed) have.insert(r.run);
@@ -210,7 +211,8 @@ uvs::Scenario ArgsFromIdentity(const nlohmann::json& id, const std::string& dir,
     a->perturb_translation = id.at("perturb_translation_m").get<double>();
     a->shard = std::to_string(id.at("shard").at("index").get<int>()) + "/" +
                std::to_string(id.at("shard").at("count").get<int>());
-    return uvs::ParseScenario(id.at("scenario").get<std::string>(), dir + "/campaign_options.json");
+    a->base_toml = id.at("scenario").get<std::string>();
+    return uvs::ParseScenario(a->base_toml, dir + "/campaign_options.json");
   } catch (const nlohmann::json::exception& e) {
     throw uvs::InputError(dir + "/campaign_options.json", 0, "", "the fields uvs campaign writes", e.what());
   }
@@ -258,10 +260,10 @@ int RunCampaignMerge(const std::vector<std::string>& dirs, const std::string& ou
   }
   // The plan of the whole campaign, from the identity (the scenario as resolved).
   CampaignArgs a;
-  const uvs::Scenario base = ArgsFromIdentity(first, dirs[0], &a);
+  ArgsFromIdentity(first, dirs[0], &a);
   a.shard.clear();
   const uvs::CampaignOptions o = OptionsFrom(a);
-  uvs::CampaignPlan plan = uvs::MakeCampaignPlan(base, o);
+  uvs::CampaignPlan plan = uvs::MakeCampaignPlan(a.base_toml, o);
   double wall = 0.0;
   long made = 0;
   for (const std::string& d : dirs) {

@@ -19,6 +19,7 @@ struct CampaignArgs {
   unsigned long long seed = 1;
   int threads = 0;
   std::vector<std::string> vary;
+  std::string base_toml;  ///< a resume's stored scenario text (empty: ScenarioToToml of the one given)
   double perturb_intrinsics = 0.0, perturb_rotation = 0.0, perturb_translation = 0.0;
   // Which flags were given (they win over the scenario's [campaign] table).
   bool runs_given = false, seed_given = false, threads_given = false, vary_given = false;

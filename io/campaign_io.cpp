@@ -110,10 +110,11 @@ std::vector<long> CampaignPlan::ShardRuns() const {
   return runs;
 }
 
-CampaignPlan MakeCampaignPlan(const Scenario& base, const CampaignOptions& o) {
+CampaignPlan MakeCampaignPlan(const std::string& base_toml, const CampaignOptions& o) {
   CampaignPlan p;
   p.options = o;
-  p.base_toml = ScenarioToToml(base);  // without [campaign] (a Scenario does not keep it)
+  p.base_toml = base_toml;
+  const Scenario base = ParseScenario(base_toml, "campaign scenario");
   p.specs = o.Specs();
   for (const VarySpec& s : p.specs) {
     KeyValue v;

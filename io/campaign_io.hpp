@@ -24,7 +24,7 @@ namespace uvs {
 /// The campaign as planned: every run's scenario is ParseScenario(base_toml, overrides of its draws).
 struct CampaignPlan {
   CampaignOptions options;
-  std::string base_toml;           ///< ScenarioToToml of the scenario given
+  std::string base_toml;           ///< the resolved scenario (ScenarioToToml), without [campaign]
   std::vector<VarySpec> specs;     ///< options.Specs()
   std::vector<KeyValue> bases;     ///< each spec's value in base_toml (NeedsBase())
   std::vector<std::string> columns;///< RunColumns
@@ -38,7 +38,9 @@ struct CampaignPlan {
 /// Checks the specs against the scenario (InputError: unknown key or a base it cannot vary)
 /// and, before any run, builds the scenario of every run of the shard (InputError at the first
 /// that cannot be).
-CampaignPlan MakeCampaignPlan(const Scenario& base, const CampaignOptions& o);
+/// `base_toml`: ScenarioToToml of the scenario given (the text is kept as it is: a resume or
+/// a merge passes the stored text, so the identity matches to the byte).
+CampaignPlan MakeCampaignPlan(const std::string& base_toml, const CampaignOptions& o);
 
 /// campaign_options.json: the identity of the campaign (and its shard).
 nlohmann::json CampaignIdentityJson(const CampaignPlan& plan);

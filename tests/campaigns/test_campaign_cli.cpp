@@ -1,6 +1,6 @@
 // uvs campaign end to end (issue 17): the same rows however the runs are spread (threads, MPI
 // ranks, shards merged), a worst run reproduced alone, a resume after SIGKILL, and input
-// errors before any run. Short runs (thesis-sim1 cut to a few seconds) keep it within CI.
+// errors before any run. Small campaigns (at most 30 runs of ~50 ms) keep it within CI.
 #include <gtest/gtest.h>
 #include <signal.h>
 
@@ -22,11 +22,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Durations chosen so that some runs converge and some do not (checked below): the rows then
-// exercise both branches of every column.
+// thesis-sim2 (80 s; about 50 ms a run without the trajectory): with these perturbations
+// some runs converge and some do not (checked below), so the rows exercise both branches of
+// every column.
 const std::string kCampaign =
-    "campaign --preset thesis-sim1 --set sim.duration=4 --runs 9 --seed 3 --perturb-intrinsics 20 "
-    "--perturb-rotation 15 --vary gains.K1=relative(50)";
+    "campaign --preset thesis-sim2 --runs 9 --seed 3 --perturb-intrinsics 20 "
+    "--perturb-rotation 15 --vary 'gains.K1=relative(50)'";
 
 std::vector<std::string> SplitLine(const std::string& line) {
   std::vector<std::string> f;
@@ -149,10 +150,9 @@ TEST_F(CampaignCli, AWorstRunsScenarioSimulatesToItsFinalError) {
 
 TEST_F(CampaignCli, ResumeAfterSigkillGivesTheUninterruptedCampaign) {
   const std::string d = Dir() + "/killed";
-  const std::string args = "campaign --preset thesis-sim1 --set sim.duration=4 --runs 30 --seed 3 --threads 1 "
-                           "--perturb-rotation 15";
+  const std::string args = "campaign --preset thesis-sim2 --runs 30 --seed 3 --perturb-rotation 15";
   const std::string pidfile = Dir() + "/pid";
-  ASSERT_EQ(std::system((UvsExe() + " " + args + " -o " + d + " >/dev/null 2>&1 & echo $! > " + pidfile).c_str()), 0);
+  ASSERT_EQ(std::system((UvsExe() + " " + args + " --threads 1 -o " + d + " >/dev/null 2>&1 & echo $! > " + pidfile).c_str()), 0);
   // Keyed on events, not delays: kill once 3 rows are in runs.csv (the process then has more to do).
   const auto t0 = std::chrono::steady_clock::now();
   auto rows_now = [&] {
@@ -180,12 +180,12 @@ TEST_F(CampaignCli, ResumeAfterSigkillGivesTheUninterruptedCampaign) {
 TEST_F(CampaignCli, BadVaryIsAnInputErrorBeforeAnyRun) {
   const std::string base = "campaign --preset thesis-sim1 --set sim.duration=1 --runs 5 ";
   const std::pair<std::string, std::string> cases[] = {
-      {"--vary gains.Kx=uniform(1,2)", "Kx"},                 // an unknown key
-      {"--vary gains.K1=gauss(1,2)", "distribution"},         // an unknown distribution
-      {"--vary gains.K1=uniform(2,1)", "a < b"},               // a bad range
-      {"--vary sim.duration=uniform(-2,-1)", "sim.duration"},  // values the scenario cannot take
-      {"--vary gains.K1=rotation(10)", "3x3"},                 // a rotation of a number
-      {"--vary estimate.nothing=relative(10)", "estimate.nothing"},
+      {"--vary 'gains.Kx=uniform(1,2)'", "Kx"},                 // an unknown key
+      {"--vary 'gains.K1=gauss(1,2)'", "distribution"},         // an unknown distribution
+      {"--vary 'gains.K1=uniform(2,1)'", "a < b"},               // a bad range
+      {"--vary 'sim.duration=uniform(-2,-1)'", "sim.duration"},  // values the scenario cannot take
+      {"--vary 'gains.K1=rotation(10)'", "3x3"},                 // a rotation of a number
+      {"--vary 'estimate.nothing=relative(10)'", "estimate.nothing"},
       {"--shard 4/3", "--shard"},
   };
   for (const auto& [flags, says] : cases) {
