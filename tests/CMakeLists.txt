@@ -56,12 +56,12 @@ set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 
 # uvs campaign: the distributions, the statistics, and the command end to end (threads,
 # shards, MPI when built with it).
-add_executable(test_campaigns campaigns/test_vary.cpp campaigns/test_campaign_cli.cpp)
+add_executable(test_campaigns campaigns/test_vary.cpp campaigns/test_plan.cpp campaigns/test_campaign_cli.cpp)
 target_compile_definitions(test_campaigns PRIVATE UVS_EXE="$<TARGET_FILE:uvs>" UVS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 if(MPI_CXX_FOUND AND MPIEXEC_EXECUTABLE)
   target_compile_definitions(test_campaigns PRIVATE UVS_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()
-target_link_libraries(test_campaigns PRIVATE uvs_campaigns nlohmann_json::nlohmann_json GTest::gtest_main)
+target_link_libraries(test_campaigns PRIVATE uvs_campaigns uvs_io nlohmann_json::nlohmann_json GTest::gtest_main)
 target_include_directories(test_campaigns PRIVATE ${CMAKE_SOURCE_DIR})
 add_dependencies(test_campaigns uvs)
 gtest_discover_tests(test_campaigns DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -237,5 +237,47 @@ TEST_F(CampaignCli, OptionsFromTheScenariosCampaignTableFlagsWin) {
   EXPECT_FALSE(fs::exists(Dir() + "/table2"));
 }
 
+TEST_F(CampaignCli, ReportShowsRatesPerValueTheTimeCdfAndAScatter) {
+  const std::string out = Dir() + "/report";
+  const CommandResult r = RunUvs("report " + Dir() + "/t1 -o " + out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string md = Slurp(out + "/summary.md");
+  EXPECT_NE(md.find("success rate (95 % Wilson)"), std::string::npos) << md;
+  EXPECT_NE(md.find("| estimate.R.angle_deg bin |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| gains.K1 bin |"), std::string::npos) << md;
+  for (const char* f : {"campaign_0_cdf.svg", "campaign_0_scatter.svg", "campaign_0_rate_0.svg"})
+    EXPECT_TRUE(fs::exists(out + "/figures/" + f)) << f;
+  // The CDF ends at the success rate: it is over all runs, not the converged ones.
+  const nlohmann::json j = nlohmann::json::parse(Slurp(Dir() + "/t1/campaign.json"));
+  std::stringstream cdf(Slurp(out + "/figures/campaign_0_cdf.dat"));
+  std::string line, last;
+  while (std::getline(cdf, line)) last = line;
+  EXPECT_DOUBLE_EQ(std::stod(last.substr(last.find(' ') + 1)), j["success_rate"].get<double>());
+}
+
+// uvs tune --samples on the same execution layer: its evaluations are the same over threads
+// and (built with MPI) over two ranks.
+TEST_F(CampaignCli, TuneSamplesGiveTheSameEvaluationsOverThreadsAndRanks) {
+  const std::string args = "tune --preset thesis-sim2 --samples 3 --perturb-rotation 10 --max-evals 4 ";
+  auto evaluations = [](const std::string& dir) {  // wall_s, the last column, aside
+    std::stringstream in(Slurp(dir + "/evaluations.csv"));
+    std::vector<std::string> rows;
+    for (std::string line; std::getline(in, line);) rows.push_back(line.substr(0, line.rfind(',')));
+    return rows;
+  };
+  const CommandResult one = RunUvs(args + "--threads 1 -o " + Dir() + "/tune1");
+  ASSERT_EQ(one.code, 0) << one.err;
+  const CommandResult two = RunUvs(args + "--threads 2 -o " + Dir() + "/tune2");
+  ASSERT_EQ(two.code, 0) << two.err;
+  EXPECT_EQ(evaluations(Dir() + "/tune1").size(), 5u);  // header + 4
+  EXPECT_EQ(evaluations(Dir() + "/tune1"), evaluations(Dir() + "/tune2"));
+#ifdef UVS_MPIEXEC
+  const CommandResult mpi = RunUvs(args + "--threads 1 -o " + Dir() + "/tunempi",
+                                   std::string(UVS_MPIEXEC) + " --allow-run-as-root --oversubscribe -np 2 ");
+  ASSERT_EQ(mpi.code, 0) << mpi.err;
+  EXPECT_EQ(evaluations(Dir() + "/tune1"), evaluations(Dir() + "/tunempi"));
+#endif
+}
+
 }  // namespace
 }  // namespace uvs
