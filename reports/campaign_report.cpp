@@ -115,17 +115,23 @@ CampaignSection CampaignReport(const std::string& dir, const std::string& label,
     const std::string name = prefix + "_rate_" + std::to_string(fig++);
     std::ofstream dat(fig_dir + "/" + name + ".dat");
     dat << "# " << cols[c] << "_centre rate wilson_lo wilson_hi runs\n";
-    md << "| " << cols[c] << " bin | runs | success rate | 95 % interval |\n|---|---|---|---|\n";
+    md << "| " << cols[c] << " bin | runs | success rate | 95 % interval | median convergence (s) |\n|---|---|---|---|---|\n";
     for (int b = 0; b < bins; ++b) {
       const double a = lo + (hi - lo) * b / bins, e = lo + (hi - lo) * (b + 1) / bins;
       long n = 0, k = 0;
+      std::vector<double> times;  // of the converged runs in the bin
       for (std::size_t i = 0; i < x.size(); ++i)
-        if (x[i] >= a && (x[i] < e || (b == bins - 1 && x[i] <= e))) n += 1, k += y[i];
+        if (x[i] >= a && (x[i] < e || (b == bins - 1 && x[i] <= e))) {
+          n += 1, k += y[i];
+          if (y[i]) times.push_back(Field(rows[i].fields[c_time]));
+        }
       if (n == 0) continue;
+      std::sort(times.begin(), times.end());
       const auto [wl, wh] = WilsonInterval(k, n);
       dat << (a + e) / 2 << " " << double(k) / n << " " << wl << " " << wh << " " << n << "\n";
       md << "| " << FormatSig(a, 4) << " – " << FormatSig(e, 4) << " | " << n << " | " << Pct(double(k) / n) << " | "
-         << Pct(wl) << " – " << Pct(wh) << " |\n";
+         << Pct(wl) << " – " << Pct(wh) << " | " << (times.empty() ? "–" : FormatSig(Percentile(times, 0.5), 4))
+         << " |\n";
     }
     md << "\n";
     sec.figures.push_back({name, "Success rate against " + cols[c] + ": " + label,
