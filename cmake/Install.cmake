@@ -63,6 +63,10 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/uvsConfig.cmake ${CMAKE_CURRENT_BINARY
 
 # uvs.pc finds its prefix from where it lies, so an install moved or made with --prefix works.
 file(RELATIVE_PATH UVS_PC_TO_PREFIX /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)
+set(UVS_PC_MPI "")
+if(MPI_CXX_FOUND)
+  set(UVS_PC_MPI " mpi-c")  # uvs_campaigns calls MPI's C API
+endif()
 configure_file(${CMAKE_CURRENT_LIST_DIR}/uvs.pc.in ${CMAKE_CURRENT_BINARY_DIR}/uvs.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/uvs.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig COMPONENT dev)
 

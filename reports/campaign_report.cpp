@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -114,6 +115,7 @@ CampaignSection CampaignReport(const std::string& dir, const std::string& label,
     influence.push_back({Influence(x, y), c});
     const std::string name = prefix + "_rate_" + std::to_string(fig++);
     std::ofstream dat(fig_dir + "/" + name + ".dat");
+    dat << std::setprecision(10);
     dat << "# " << cols[c] << "_centre rate wilson_lo wilson_hi runs\n";
     md << "| " << cols[c] << " bin | runs | success rate | 95 % interval | median convergence (s) |\n|---|---|---|---|---|\n";
     for (int b = 0; b < bins; ++b) {
@@ -148,6 +150,7 @@ CampaignSection CampaignReport(const std::string& dir, const std::string& label,
     std::sort(t.begin(), t.end());
     const std::string name = prefix + "_cdf";
     std::ofstream dat(fig_dir + "/" + name + ".dat");
+    dat << std::setprecision(10);
     dat << "# convergence_time_s fraction_of_runs_converged\n";
     for (std::size_t i = 0; i < t.size(); ++i) dat << t[i] << " " << double(i + 1) / rows.size() << "\n";
     if (!t.empty())
@@ -163,6 +166,7 @@ CampaignSection CampaignReport(const std::string& dir, const std::string& label,
     const int cy = influence.size() > 1 ? influence[1].second : col("final_error_px");
     const std::string name = prefix + "_scatter";
     std::ofstream dat(fig_dir + "/" + name + ".dat");
+    dat << std::setprecision(10);
     dat << "# " << cols[cx] << " " << cols[cy] << " converged\n";
     for (const RunRow& r : rows) {
       const double a = Field(r.fields[cx]), b = Field(r.fields[cy]);
