@@ -153,9 +153,9 @@ int RunCampaign(const CampaignArgs& a, const uvs::Scenario& s) {
   const std::string dir = a.resume.empty() ? a.out : a.resume;
   if (dir.empty()) throw uvs::InputError("uvs campaign", 0, "", "-o DIR or --resume DIR", "neither");
   if (uvs::LaunchedAsRanks() && !uvs::MpiBuilt())
-    throw uvs::InputError("uvs campaign", 0, "", "a uvs built with MPI under mpirun/srun",
-                          "MPI is absent from this build (every rank would run the whole campaign): "
-                          "install libopenmpi-dev and rebuild, or use --threads / --shard");
+    throw uvs::InputError("uvs campaign", 0, "",
+                          "a uvs built with MPI (libopenmpi-dev, rebuild) under mpirun/srun, or --threads / --shard",
+                          "MPI is absent from this build (each rank would make every run)");
   const uvs::CampaignOptions o = OptionsFrom(a);
   const uvs::CampaignPlan plan =  // every run's scenario checked here
       uvs::MakeCampaignPlan(a.base_toml.empty() ? uvs::ScenarioToToml(s) : a.base_toml, o);

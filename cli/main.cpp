@@ -356,6 +356,9 @@ void PrepareTuneFolder(const TuneArgs& a, const std::string& dir, const nlohmann
 }
 
 int RunTune(const TuneArgs& a) {
+  if (uvs::LaunchedAsRanks() && !uvs::MpiBuilt())
+    throw uvs::InputError("uvs tune", 0, "", "a uvs built with MPI under mpirun/srun",
+                          "MPI is absent from this build (each rank would tune alone)");
   if (!a.resume.empty() && !a.out.empty())
     throw uvs::InputError("uvs tune", 0, "", "-o DIR or --resume DIR", "both");
   std::vector<uvs::Scenario> scenarios;
