@@ -7,7 +7,7 @@
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-set(UVS_MODULE_TARGETS uvs_core uvs_sim uvs_identify uvs_verify uvs_tune uvs_io uvs_reports)
+set(UVS_MODULE_TARGETS uvs_core uvs_sim uvs_identify uvs_verify uvs_campaigns uvs_tune uvs_io uvs_reports)
 foreach(t IN LISTS UVS_MODULE_TARGETS)
   string(REPLACE "uvs_" "" short "${t}")
   set_target_properties(${t} PROPERTIES EXPORT_NAME ${short})
@@ -29,9 +29,10 @@ set(UVS_PUBLIC_HEADERS
   identify/identify.hpp identify/interpolation.hpp identify/two_stream.hpp
   verify/verify.hpp verify/lyapunov.hpp
   tune/tune.hpp
+  campaigns/vary.hpp campaigns/campaign.hpp campaigns/execute.hpp
   io/errors.hpp io/scenario_io.hpp io/csv_io.hpp io/json_io.hpp io/json_util.hpp
   io/atomic_file.hpp io/output_dir.hpp io/log_io.hpp io/sim_output.hpp
-  io/identify_output.hpp io/stream_log_io.hpp io/verify_output.hpp io/tune_io.hpp
+  io/identify_output.hpp io/stream_log_io.hpp io/verify_output.hpp io/tune_io.hpp io/campaign_io.hpp
   reports/report.hpp)
 list(REMOVE_DUPLICATES UVS_PUBLIC_HEADERS)
 # <uvs/uvs.hpp>: every public header at once (the consumer test compiles it, so a public header
@@ -63,12 +64,16 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/uvsConfig.cmake ${CMAKE_CURRENT_BINARY
 
 # uvs.pc finds its prefix from where it lies, so an install moved or made with --prefix works.
 file(RELATIVE_PATH UVS_PC_TO_PREFIX /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)
+set(UVS_PC_MPI "")
+if(MPI_CXX_FOUND)
+  set(UVS_PC_MPI " mpi-c")  # uvs_campaigns calls MPI's C API
+endif()
 configure_file(${CMAKE_CURRENT_LIST_DIR}/uvs.pc.in ${CMAKE_CURRENT_BINARY_DIR}/uvs.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/uvs.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig COMPONENT dev)
 
 # <uvs/...> in the build tree too (examples and tests include the public form): one link per
 # module folder, to the sources.
-foreach(dir core sim identify verify tune io reports)
+foreach(dir core sim identify verify campaigns tune io reports)
   file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/include/uvs)
   if(NOT EXISTS ${CMAKE_BINARY_DIR}/include/uvs/${dir})
     file(CREATE_LINK ${CMAKE_SOURCE_DIR}/${dir} ${CMAKE_BINARY_DIR}/include/uvs/${dir} SYMBOLIC)

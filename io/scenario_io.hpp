@@ -1,9 +1,11 @@
 // Scenario files (TOML, shared/spec/files.md) to and from uvs::Scenario.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "campaigns/vary.hpp"
 #include "core/scenario.hpp"
 #include "io/errors.hpp"
 
@@ -35,6 +37,22 @@ const std::vector<PresetInfo>& ScenarioPresets();
 Scenario LoadScenarioPreset(const std::string& name,
                             const std::vector<std::string>& overrides = {},
                             ScenarioNeeds needs = ScenarioNeeds::kFull);
+
+/// The numbers at `key` ("section.key") of scenario TOML text: a number, an array of numbers
+/// or an array of equal rows (KeyValue's shapes). False when absent or not numbers. What
+/// `uvs campaign --vary KEY=relative(..)`/rotation()/offset() vary from.
+bool ReadScenarioNumbers(const std::string& text, const std::string& key, KeyValue* value);
+
+/// A scenario file's [campaign] table: the options of `uvs campaign` (flags win). Its keys
+/// are the flags' names without "--", with "_"; absent keys stay unset. ParseScenario checks
+/// the table; this reads it (InputError with the line on a bad value).
+struct CampaignTable {
+  std::optional<long long> runs, seed, threads;
+  std::optional<bool> verify;
+  std::vector<std::string> vary;  ///< KEY=DIST specs
+  std::optional<double> perturb_intrinsics, perturb_rotation, perturb_translation;
+};
+CampaignTable ReadCampaignTable(const std::string& text, const std::string& source_name);
 
 /// How ScenarioToToml writes what the user could have written several ways.
 struct TomlForm {

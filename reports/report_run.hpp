@@ -35,6 +35,7 @@ struct Run {
   CsvTable trajectory, timeseries, residuals, evaluations;
   bool has_scenario = false;
   Scenario scenario;
+  bool campaign = false;  ///< a uvs campaign folder (reports/campaign_report.hpp)
 };
 /// InputError when `dir` is not an output folder of uvs.
 Run LoadRun(const std::string& dir);
