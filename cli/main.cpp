@@ -180,6 +180,13 @@ int RunSimulate(const ScenarioSource& src, const std::string& out, const std::st
   limits.ApplyTo(&options);
   CheckRunSize(src, options, s);
   options.jacobian = jacobian == "fd" ? uvs::JacobianMode::kFiniteDifference : uvs::JacobianMode::kAutoDiff;
+  // A run past 2 s of wall time says where it is, once a second (a 2 ms camera over 40 s).
+  options.progress = [&s](double t, double wall) {
+    if (wall < 2.0) return;
+    const double T = s.sim.duration;
+    std::fprintf(stderr, "uvs: simulate %s: t = %.2f of %.2f s (%.0f %%), %.0f s elapsed, about %.0f s left\n",
+                 s.name.c_str(), t, T, 100.0 * t / T, wall, t > 0 ? wall * (T - t) / t : 0.0);
+  };
   uvs::SimulationResult result;
   uvs::Simulate(options, s, &result);
   nlohmann::json extra = nlohmann::json::object();

@@ -111,6 +111,10 @@ bool Simulator::CheckStep(int flag) {
   }
   // The budgets (sim/budget.hpp): a hopeless stiff run ends in a second with the reason.
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();
+  if (opt_.progress && wall >= next_progress_) {
+    opt_.progress(t_, wall);
+    next_progress_ = wall + opt_.progress_interval_s;
+  }
   if (BudgetExceeded(opt_, sc_, ++steps_taken_, sum.solver.restarts, t_, wall, &sum.reason)) {
     sum.status = SimulationStatus::kBudgetExceeded;
     return false;

@@ -102,6 +102,8 @@ bool SimulationOptions::IsValid(std::string* why) const {
   if (!(max_wall_time >= 0.0) || !std::isfinite(max_wall_time)) return fail("max_wall_time must be >= 0 and finite");
   if (!(min_depth > 0.0)) return fail("min_depth must be > 0");
   if (!(convergence_time_tol > 0.0)) return fail("convergence_time_tol must be > 0");
+  if (!(progress_interval_s >= 0.0) || !std::isfinite(progress_interval_s))
+    return fail("progress_interval_s must be >= 0 and finite");
   return true;
 }
 

@@ -4,6 +4,7 @@
 //   Simulate(options, scenario, &result);  // result.summary.status says how it ended
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,6 +38,11 @@ struct SimulationOptions {
                                   ///< projection's singularity at z = 0
   double convergence_time_tol = 1e-6;  ///< s; crossings located on the dense output
   bool record_trajectory = true;  ///< false: integrate and summarize only (benchmarks)
+  /// Called from the integration loop with the simulated time reached (s) and the wall time
+  /// spent (s), at most every progress_interval_s of wall time (a long sampled run shows it is
+  /// alive: `uvs simulate` prints it on stderr after 2 s). Must not throw.
+  std::function<void(double t, double wall_s)> progress;
+  double progress_interval_s = 1.0;
   LawVariant law{};  ///< test-only (continuous mode): deliberately wrong laws; {} = the spec's
 
   bool IsValid(std::string* why) const;

@@ -161,6 +161,7 @@ class Simulator {
   bool inside_ = false;
   double entered_at_ = NAN;
   long k_out_ = 1, n_out_ = 0, steps_taken_ = 0;
+  double next_progress_ = 0.0;  // s of wall time
   std::chrono::steady_clock::time_point wall0_;
 
   std::vector<RawRow> rows_;

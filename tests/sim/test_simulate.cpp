@@ -1,6 +1,7 @@
 // The closed loop under CVODES: the Lyapunov identity along trajectories (and its failure
 // for a wrong law), closed-form cases, sampled-data convergence order, reproducibility,
 // every stop reason, and no heap allocation in the right-hand side.
+#include <algorithm>
 #include <atomic>
 #include <iostream>
 #include <cstdlib>
@@ -560,6 +561,26 @@ TEST(Simulate, RightHandSideDoesNotAllocate) {
   for (int k = 0; k < 10; ++k) ClosedLoopRhs(plant, ctrl, x.data(), f.data(), ws.get());
   EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_TRUE(f.allFinite());
+}
+
+TEST(Simulate, ProgressIsReportedWithTheTimeReached) {
+  // Interval 0: every step reports; the times reached only grow, and end at the duration.
+  const Scenario s = LoadScenarioPreset("thesis-sim2", {"sim.duration=2"});
+  SimulationOptions o;
+  o.progress_interval_s = 0.0;
+  std::vector<double> ts;
+  o.progress = [&ts](double t, double wall) {
+    ts.push_back(t);
+    EXPECT_GE(wall, 0.0);
+  };
+  SimulationResult r;
+  Simulate(o, s, &r);
+  ASSERT_GT(ts.size(), 10u);
+  EXPECT_TRUE(std::is_sorted(ts.begin(), ts.end()));
+  EXPECT_NEAR(ts.back(), 2.0, 1e-9);
+  EXPECT_EQ(static_cast<long>(ts.size()), r.summary.solver.steps);
+  o.progress_interval_s = -1;
+  EXPECT_THROW(Simulate(o, s, &r), std::invalid_argument);
 }
 
 TEST(Simulate, ControllerStepsDoNotAllocate) {

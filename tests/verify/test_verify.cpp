@@ -61,6 +61,22 @@ TEST(Verify, WrongLawsFailTheLyapunovCheckThoughVFalls) {
   }
 }
 
+TEST(Verify, AModelMismatchMakesTheLyapunovChecksInformation) {
+  // The controller believes link 3 is 2.5 kg heavier: Y theta != 0 and G is not cancelled, so
+  // the identity of spec §7 does not hold; verify says so without failing the run.
+  std::string text;
+  for (const PresetInfo& p : ScenarioPresets())
+    if (p.name == "thesis-sim2") text = p.text;
+  const Scenario s = ParseScenario(text + "\n[[controller.robot.overrides]]\nlink = 3\nm = 7.3\n", "payload",
+                                   {"sim.duration=10"});
+  const VerifyReport v = Verified(s, Simulated(s));
+  EXPECT_EQ(Find(v, "lyapunov_identity").verdict, Verdict::kNotApplicable);
+  EXPECT_NE(Find(v, "lyapunov_identity").note.find("[controller.robot]"), std::string::npos);
+  EXPECT_GT(Find(v, "lyapunov_identity").value, 1e-3);  // it really is violated
+  EXPECT_EQ(Find(v, "lyapunov_rise").verdict, Verdict::kNotApplicable);
+  for (const Check& c : v.checks) EXPECT_NE(c.verdict, Verdict::kFail) << c.name;
+}
+
 TEST(Verify, RankOnePsiFailsThePsiCheck) {
   // M-bar-hat rows v, 2v, 3v: rank 1, so psi = M-bar-hat^T sum (z1/zi)[I; -xibar^T] has rank 1.
   const Scenario s = LoadScenarioPreset(
