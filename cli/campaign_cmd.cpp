@@ -157,15 +157,20 @@ int RunCampaign(const CampaignArgs& a, const uvs::Scenario& s) {
                           "a uvs built with MPI (libopenmpi-dev, rebuild) under mpirun/srun, or --threads / --shard",
                           "MPI is absent from this build (each rank would make every run)");
   const uvs::CampaignOptions o = OptionsFrom(a);
-  const uvs::CampaignPlan plan =  // every run's scenario checked here
-      uvs::MakeCampaignPlan(a.base_toml.empty() ? uvs::ScenarioToToml(s) : a.base_toml, o);
+  const uvs::CampaignPlan plan =
+      uvs::MakeCampaignPlan(a.base_toml.empty() ? uvs::ScenarioToToml(s) : a.base_toml, o, /*check_runs=*/false);
+  const int threads = uvs::ResolveThreads(o.threads);
+  // Every run's scenario is valid before any run starts: each rank and thread checks its share
+  // (a parse costs about 1.6 ms, serial on every rank it was 10 % of a 2-rank campaign), and
+  // every rank throws the first failure in run order.
+  uvs::RaiseFirstCheckFailure(
+      uvs::ExecuteAll(plan.ShardRuns(), threads, [&](long run) { return uvs::CheckRunText(plan, run); }));
   const std::vector<uvs::RunRow> resumed = PrepareOnRankZero(a, dir, plan);
   std::set<long> have;
   for (const uvs::RunRow& r : resumed) have.insert(r.run);
   std::vector<long> todo;
   for (long run : plan.ShardRuns())
     if (!have.count(run)) todo.push_back(run);
-  const int threads = uvs::ResolveThreads(o.threads);
   if (c.rank == 0)
     std::cerr << "uvs campaign: " << todo.size() << " of " << plan.ShardRuns().size() << " runs to make"
               << (o.shard_count > 1 ? " (shard " + a.shard + ")" : "") << ", " << threads << " thread(s) x "

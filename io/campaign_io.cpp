@@ -1,5 +1,7 @@
 #include "io/campaign_io.hpp"
 
+#include <cstdlib>
+
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
@@ -110,7 +112,7 @@ std::vector<long> CampaignPlan::ShardRuns() const {
   return runs;
 }
 
-CampaignPlan MakeCampaignPlan(const std::string& base_toml, const CampaignOptions& o) {
+CampaignPlan MakeCampaignPlan(const std::string& base_toml, const CampaignOptions& o, bool check_runs) {
   CampaignPlan p;
   p.options = o;
   p.base_toml = base_toml;
@@ -128,8 +130,35 @@ CampaignPlan MakeCampaignPlan(const std::string& base_toml, const CampaignOption
     p.bases.push_back(v);
   }
   p.columns = RunColumns(p.specs, base.robot.n());
-  for (long run : p.ShardRuns()) p.ScenarioOf(run);  // every run's scenario is valid, before any run
+  if (check_runs)
+    for (long run : p.ShardRuns()) p.ScenarioOf(run);  // every run's scenario is valid, before any run
   return p;
+}
+
+namespace {
+constexpr char kFieldSep = '\x1f';  // ASCII unit separator: in no message
+}  // namespace
+
+std::string CheckRunText(const CampaignPlan& plan, long run) {
+  try {
+    plan.ScenarioOf(run);
+    return "";
+  } catch (const InputError& e) {
+    return e.file() + kFieldSep + std::to_string(e.line()) + kFieldSep + e.key() + kFieldSep + e.expected() +
+           kFieldSep + e.found();
+  }
+}
+
+void RaiseFirstCheckFailure(const std::vector<std::string>& texts) {
+  for (const std::string& t : texts) {
+    if (t.empty()) continue;
+    std::vector<std::string> f(1);
+    for (char c : t) {
+      if (c == kFieldSep) f.emplace_back(); else f.back() += c;
+    }
+    f.resize(5);
+    throw InputError(f[0], std::atoi(f[1].c_str()), f[2], f[3], f[4]);
+  }
 }
 
 nlohmann::json CampaignIdentityJson(const CampaignPlan& plan) {

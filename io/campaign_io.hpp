@@ -36,11 +36,18 @@ struct CampaignPlan {
 };
 
 /// Checks the specs against the scenario (InputError: unknown key or a base it cannot vary)
-/// and, before any run, builds the scenario of every run of the shard (InputError at the first
-/// that cannot be).
+/// and, with `check_runs`, builds the scenario of every run of the shard (InputError at the
+/// first that cannot be); a caller that spreads that check over threads and ranks
+/// (CheckCampaignRuns in cli/) passes false.
 /// `base_toml`: ScenarioToToml of the scenario given (the text is kept as it is: a resume or
 /// a merge passes the stored text, so the identity matches to the byte).
-CampaignPlan MakeCampaignPlan(const std::string& base_toml, const CampaignOptions& o);
+CampaignPlan MakeCampaignPlan(const std::string& base_toml, const CampaignOptions& o, bool check_runs = true);
+
+/// Run `run`'s scenario check as text: "" when it parses, else the InputError's fields
+/// (RaiseCheckFailure rethrows it), so that the check can travel over threads and ranks.
+std::string CheckRunText(const CampaignPlan& plan, long run);
+/// Throws the InputError of the first failed check among `texts` (in their order), if any.
+void RaiseFirstCheckFailure(const std::vector<std::string>& texts);
 
 /// campaign_options.json: the identity of the campaign (and its shard).
 nlohmann::json CampaignIdentityJson(const CampaignPlan& plan);
