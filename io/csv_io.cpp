@@ -12,6 +12,22 @@
 
 namespace uvs {
 
+std::vector<std::string> SplitCsv(const std::string& line, char delimiter) {
+  std::vector<std::string> f;
+  std::string cur;
+  for (char c : line) {
+    if (c == delimiter) {
+      f.push_back(cur);
+      cur.clear();
+    } else if (c != '\r' && c != ' ' && c != '\t') {
+      cur += c;
+    }
+  }
+  f.push_back(cur);
+  return f;
+}
+
+
 std::string FormatCsv(const std::vector<std::string>& columns,
                       const std::vector<std::vector<double>>& rows) {
   std::string out;

@@ -21,6 +21,10 @@ struct CsvTable {
   std::vector<int> lines;  ///< the file line of each row (1-based)
   int Column(const std::string& name) const;  ///< -1 when absent
 };
+/// One line's fields at `delimiter`; spaces, tabs and CRs are dropped (the logs' readers: a
+/// field is a number or a name, never text with spaces).
+std::vector<std::string> SplitCsv(const std::string& line, char delimiter);
+
 CsvTable ReadCsvFile(const std::string& path, const std::vector<std::string>& text_columns = {});
 
 }  // namespace uvs

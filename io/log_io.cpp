@@ -8,25 +8,11 @@
 #include <sstream>
 
 #include "core/format.hpp"
+#include "io/csv_io.hpp"
 #include "io/errors.hpp"
 
 namespace uvs {
 namespace {
-
-std::vector<std::string> SplitCsv(const std::string& line, char delimiter) {
-  std::vector<std::string> f;
-  std::string cur;
-  for (char c : line) {
-    if (c == delimiter) {
-      f.push_back(cur);
-      cur.clear();
-    } else if (c != '\r' && c != ' ' && c != '\t') {
-      cur += c;
-    }
-  }
-  f.push_back(cur);
-  return f;
-}
 
 bool HasColumn(const std::vector<std::string>& header, const std::string& name) {
   return std::find(header.begin(), header.end(), name) != header.end();

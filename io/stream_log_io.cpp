@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "core/format.hpp"
+#include "io/csv_io.hpp"
 #include "io/errors.hpp"
 
 namespace uvs {
@@ -15,21 +16,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kUnitQuaternionTol = 1e-6;  // issue 18: |q| - 1 beyond this is an error
-
-std::vector<std::string> Split(const std::string& line) {
-  std::vector<std::string> f;
-  std::string cur;
-  for (char c : line) {
-    if (c == ',') {
-      f.push_back(cur);
-      cur.clear();
-    } else if (c != '\r' && c != ' ' && c != '\t') {
-      cur += c;
-    }
-  }
-  f.push_back(cur);
-  return f;
-}
 
 // A CSV file read whole: the header, the rows (as text) and their line numbers.
 struct Table {
@@ -69,12 +55,12 @@ Table ReadTable(const std::string& path, const std::string& what) {
   t.path = path;
   std::string line;
   if (!std::getline(in, line)) throw InputError(path, 1, "", "a header row (" + what + ")", "an empty file");
-  t.header = Split(line);
+  t.header = SplitCsv(line, ',');
   int lineno = 1;
   while (std::getline(in, line)) {
     ++lineno;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    std::vector<std::string> f = Split(line);
+    std::vector<std::string> f = SplitCsv(line, ',');
     if (f.size() != t.header.size())
       throw InputError(path, lineno, "", "as many fields as the header (" + std::to_string(t.header.size()) + ")",
                        std::to_string(f.size()));
@@ -128,7 +114,7 @@ std::vector<double> Times(const Table& t, const TimeColumn& tc) {
 }  // namespace
 
 std::vector<std::string> SplitNames(const std::string& text) {
-  std::vector<std::string> names = Split(text);
+  std::vector<std::string> names = SplitCsv(text, ',');
   names.erase(std::remove(names.begin(), names.end(), std::string()), names.end());
   return names;
 }
