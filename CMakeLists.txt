@@ -37,7 +37,7 @@ endif()
 # ---- core: the mathematics of shared/spec/adaptive-law.md, no files, no solvers
 add_library(uvs_core
   core/robot.cpp core/camera.cpp core/features.cpp core/law.cpp core/inspect.cpp core/rank.cpp
-  core/history.cpp core/controller.cpp)
+  core/history.cpp core/controller.cpp core/held_flow.cpp)
 target_include_directories(uvs_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:include> $<INSTALL_INTERFACE:include/uvs>)
@@ -76,7 +76,7 @@ endif()
 # ---- sim: the closed loop under CVODES (BDF) and ARKODE (explicit Runge-Kutta)
 find_package(SUNDIALS REQUIRED)
 find_package(Ceres REQUIRED)  # ceres::Jet for the exact Jacobian (header only use here)
-add_library(uvs_sim sim/simulate.cpp sim/integrate.cpp sim/steppers.cpp sim/outputs.cpp sim/jacobian.cpp
+add_library(uvs_sim sim/simulate.cpp sim/integrate.cpp sim/steppers.cpp sim/split_stepper.cpp sim/outputs.cpp sim/jacobian.cpp
   sim/budget.cpp sim/plant.cpp sim/schur_solver.cpp sim/sim_output.cpp)
 target_link_libraries(uvs_sim PUBLIC uvs_core uvs_io
   PRIVATE SUNDIALS::cvodes_shared SUNDIALS::arkode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixdense_shared

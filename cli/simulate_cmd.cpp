@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/cli.hpp"
+#include "core/format.hpp"
 #include "sim/sim_output.hpp"
 #include "verify/verify_output.hpp"
 #include "verify/verify.hpp"
@@ -26,9 +27,12 @@ uvs::SimulationOptions SimulationOptionsOf(const SimulateArgs& a, const uvs::Sce
   a.limits.ApplyTo(&options);
   CheckRunSize(a.src, options, s);
   options.jacobian = a.jacobian == "fd" ? uvs::JacobianMode::kFiniteDifference : uvs::JacobianMode::kAutoDiff;
-  options.integrator = a.integrator == "bdf" ? uvs::Integrator::kBdf
-                       : a.integrator == "rk" ? uvs::Integrator::kRk
-                                              : uvs::Integrator::kAuto;
+  uvs::IntegratorFromString(a.integrator, &options.integrator);  // CLI11 checked the name
+  if (options.integrator == uvs::Integrator::kSplit && !uvs::SplitApplies(s))
+    throw uvs::InputError("--integrator split", 0, "", uvs::kSplitNeeds,
+                          std::string("sim.mode = \"") + (s.sim.mode == uvs::SimMode::kSampled ? "sampled" : "continuous") +
+                              "\", sim.joint_period = " + uvs::FormatSig(s.sim.joint_period, 6) +
+                              ", adaptation.least_squares = " + uvs::FormatSig(s.adaptation.least_squares, 6));
   return options;
 }
 
@@ -75,11 +79,8 @@ Verb AddSimulateVerb(CLI::App* app) {
   simulate->add_flag("--verify", a->verify, "also run uvs verify and put its results in summary.json");
   simulate->add_option("--jacobian", a->jacobian, "bdf: exact (autodiff) or CVODE difference quotients (fd)")
       ->check(CLI::IsMember({"autodiff", "fd"}));
-  simulate->add_option("--integrator", a->integrator,
-                       "auto (continuous: bdf; sampled: rk, bdf on stiff intervals), bdf (CVODES, "
-                       "restarted at every instant) or rk (ARKODE explicit Runge-Kutta, its step carried "
-                       "across instants); README \"Integrators\"")
-      ->check(CLI::IsMember({"auto", "bdf", "rk"}));
+  simulate->add_option("--integrator", a->integrator, uvs::kIntegratorHelp)
+      ->check(CLI::IsMember({"auto", "bdf", "rk", "split"}));
   a->limits.AddTo(simulate);
   return {simulate, [a] { return RunSimulate(*a); }, nullptr};
 }

@@ -23,7 +23,7 @@ add_library(uvs::uvs ALIAS uvs_all)
 set(UVS_PUBLIC_HEADERS
   core/types.hpp core/robot.hpp core/camera.hpp core/features.hpp core/law.hpp
   core/history.hpp core/rank.hpp core/scenario.hpp core/inspect.hpp core/format.hpp
-  core/law_eval.hpp core/controller.hpp
+  core/law_eval.hpp core/held_flow.hpp core/controller.hpp
   ${UVS_EXTRA_PUBLIC_HEADERS}
   io/errors.hpp io/scenario_io.hpp io/key_value.hpp io/csv_io.hpp io/json_io.hpp io/json_util.hpp
   io/atomic_file.hpp io/output_dir.hpp

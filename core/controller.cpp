@@ -280,48 +280,58 @@ Vector12d AdaptiveController::ThetaHatRate() const {
 
 ControllerStatus AdaptiveController::Advance(double dt) {
   if (!std::isfinite(dt) || dt < 0) return ControllerStatus::kNonFiniteInput;
-  if (model_.gamma.IsScalar()) {
-    AdvanceScalar(dt);
+  HeldFlow flow;
+  if (Flow(&flow)) {
+    theta_hat_ = flow.ThetaAt(dt);
   } else {
-    AdvancePreconditioned(dt);
+    AdvanceLeastSquares(dt);
   }
   return ControllerStatus::kOk;
 }
 
-void AdaptiveController::AdvanceScalar(double dt) {
-  if (!eig_valid_) {
+// The eigenbasis of the held law, once per held M (OnImage and history changes invalidate it).
+void AdaptiveController::UpdateBasis() {
+  if (eig_valid_) return;
+  const AdaptationGain& g = model_.gamma;
+  if (g.IsScalar()) {
     Eigen::SelfAdjointEigenSolver<Matrix12d> es(held_.YtY);
     V_ = es.eigenvectors();
     lambda_ = es.eigenvalues();
-    eig_valid_ = true;
-  }
-  const Vector12d a = (1.0 / model_.gains.K1) * (held_.W.transpose() * dq_held_);
-  Vector12d c = V_.transpose() * theta_hat_;
-  const Vector12d b = V_.transpose() * a;
-  for (int k = 0; k < kThetaSize; ++k) {
-    const double r = model_.gains.K2 * lambda_(k);
-    const double phi = r != 0.0 ? -std::expm1(-r * dt) / r : dt;
-    c(k) = std::exp(-r * dt) * c(k) + phi * b(k);
-  }
-  theta_hat_ = V_ * c;
-}
-
-// P theta-hat' = w - kappa M theta-hat, P = P_b + beta tau M (tau: time since the basis).
-// With M v = mu P_b v, V^T P_b V = I: theta-hat = V c and (1 + beta mu tau) c_k' = b_k -
-// kappa mu c_k, b = V^T w, so c_k - b_k / (kappa mu) scales by ((1 + beta mu tau1) /
-// (1 + beta mu tau0))^(-kappa / beta) (by e^{-kappa mu dt} when beta = 0).
-void AdaptiveController::AdvancePreconditioned(double dt) {
-  const AdaptationGain& g = model_.gamma;
-  if (!eig_valid_) {
+  } else {
     P_basis_ = g.LeastSquares() ? P_ : Matrix12d(model_.gains.K1 * g.P1);
     Eigen::GeneralizedSelfAdjointEigenSolver<Matrix12d> es(held_.YtY, P_basis_);
     V_ = es.eigenvectors();
     lambda_ = es.eigenvalues();
     VtP_ = V_.transpose() * P_basis_;
     tau_basis_ = 0.0;
-    eig_valid_ = true;
   }
-  const double kappa = model_.gains.K1 * model_.gains.K2, beta = g.beta;
+  eig_valid_ = true;
+}
+
+bool AdaptiveController::Flow(HeldFlow* flow) {
+  if (model_.gamma.LeastSquares()) return false;
+  UpdateBasis();
+  flow->V = V_;
+  flow->w = lambda_;
+  if (model_.gamma.IsScalar()) {
+    flow->rho = model_.gains.K2 * lambda_;
+    flow->c0 = V_.transpose() * theta_hat_;
+    flow->b = V_.transpose() * Vector12d((1.0 / model_.gains.K1) * (held_.W.transpose() * dq_held_));
+  } else {
+    flow->rho = (model_.gains.K1 * model_.gains.K2) * lambda_;
+    flow->c0 = VtP_ * theta_hat_;
+    flow->b = V_.transpose() * Vector12d(held_.W.transpose() * dq_held_);
+  }
+  return true;
+}
+
+// P theta-hat' = w - kappa M theta-hat, P = P_b + beta tau M (tau: time since the basis).
+// With M v = mu P_b v, V^T P_b V = I: theta-hat = V c and (1 + beta mu tau) c_k' = b_k -
+// kappa mu c_k, b = V^T w, so c_k - b_k / (kappa mu) scales by ((1 + beta mu tau1) /
+// (1 + beta mu tau0))^(-kappa / beta) (by e^{-kappa mu dt} when beta = 0).
+void AdaptiveController::AdvanceLeastSquares(double dt) {
+  UpdateBasis();
+  const double kappa = model_.gains.K1 * model_.gains.K2, beta = model_.gamma.beta;
   Vector12d c = VtP_ * theta_hat_;
   const Vector12d b = V_.transpose() * (held_.W.transpose() * dq_held_);
   for (int k = 0; k < kThetaSize; ++k) {
@@ -334,10 +344,8 @@ void AdaptiveController::AdvancePreconditioned(double dt) {
     c(k) = std::exp(e) * c(k) + phi * b(k);
   }
   theta_hat_ = V_ * c;
-  if (g.LeastSquares()) {
-    tau_basis_ += dt;
-    P_ = P_basis_ + (beta * tau_basis_) * held_.YtY;
-  }
+  tau_basis_ += dt;
+  P_ = P_basis_ + (beta * tau_basis_) * held_.YtY;
 }
 
 }  // namespace uvs

@@ -17,6 +17,7 @@
 
 #include <bitset>
 
+#include "core/held_flow.hpp"
 #include "core/history.hpp"
 #include "core/law_eval.hpp"
 
@@ -82,6 +83,12 @@ class AdaptiveController {
   /// changed (a new image or history sample), so its cost is spread over the camera period.
   ControllerStatus Advance(double dt);
 
+  /// The flow Advance follows from here on with the terms held now (core/held_flow.hpp):
+  /// theta-hat at any time up to the next change of W, Y^T Y or q-dot, and the integral of
+  /// |Y theta-hat|^2 over it, without stepping. False with least squares (P varies inside the
+  /// tick: not that form). Computes the eigenbasis if the held M changed (the one cost).
+  bool Flow(HeldFlow* flow);
+
   const Vector12d& theta_hat() const { return theta_hat_; }
   /// For a loop that integrates theta-hat itself (the simulator does, inside CVODE).
   void SetThetaHat(const Vector12d& theta_hat) { theta_hat_ = theta_hat; }
@@ -103,8 +110,8 @@ class AdaptiveController {
   void HoldImage(const Visibility& visible);  // W, current Y^T Y from ws_ and xi_
   void Offer(double t);                        // history candidate from ws_ and xi_
   void UpdateHeldYtY();
-  void AdvanceScalar(double dt);
-  void AdvancePreconditioned(double dt);
+  void UpdateBasis();
+  void AdvanceLeastSquares(double dt);
 
   ControllerModel model_;
   int n_, p_;

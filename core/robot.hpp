@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Cholesky>
+
 #include "core/types.hpp"
 
 namespace uvs {
@@ -255,6 +257,15 @@ VecN<S> CoriolisTimesVelocity(const RobotModel& model, const RobotData<S>& data,
     for (int j = 0; j <= i; ++j) h(j) += data.z[j].dot(tau);
   }
   return h;
+}
+
+/// q-ddot = H^-1 (tau - C q-dot - G) (spec §2; n, rad/s^2; tau in N m): the plant's
+/// acceleration. Needs ComputeKinematics and ComputeDynamics at q in data.
+template <class S>
+VecN<S> ForwardDynamics(const RobotModel& model, const RobotData<S>& data, const VecN<S>& dq,
+                        const VecN<S>& tau) {
+  const VecN<S> Cdq = CoriolisTimesVelocity(model, data, dq);
+  return data.H.llt().solve(tau - Cdq - data.G);
 }
 
 /// Convenience for double: everything at (q, qdot).

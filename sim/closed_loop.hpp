@@ -124,8 +124,7 @@ void ClosedLoopRhs(const Plant& plant, const LoopController& c, const S* x, S* x
   LawTerms<S>& terms = terms_out ? *terms_out : local;
   LoopLaw(plant, c, q, dq, theta_hat, ws, &terms, ls ? &P : nullptr);
 
-  const VecN<S> Cdq = CoriolisTimesVelocity(*plant.robot, rd, dq);
-  const VecN<S> ddq = rd.H.llt().solve(terms.tau - Cdq - rd.G);
+  const VecN<S> ddq = ForwardDynamics(*plant.robot, rd, dq, terms.tau);
   for (int i = 0; i < n; ++i) {
     xdot[i] = dq(i);
     xdot[n + i] = ddq(i);

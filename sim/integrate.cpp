@@ -23,10 +23,13 @@ std::unique_ptr<Stepper> Simulator::MakeStepper(Integrator which, double t, cons
   s.exact_jacobian = opt_.jacobian == JacobianMode::kAutoDiff;
   // least squares (spec §13): the Newton systems by the Schur complement over P's block
   if (model_.gamma.LeastSquares() && s.exact_jacobian) s.schur_block = 2 * n_ + kThetaSize;
+  if (which == Integrator::kSplit)
+    return MakeSplitStepper(&held_plant_, this, s, -model_.gains.K1 * model_.gains.K2, t, x, Q);
   return which == Integrator::kRk ? MakeErkStepper(this, s, t, x, Q) : MakeBdfStepper(this, s, t, x, Q);
 }
 
-// auto, sampled mode: explicit steps while the interval is within a few times their stability
+// auto, sampled mode with the torque held and a constant Gamma: split (theta-hat is out of the
+// steps, SplitApplies). Other sampled runs: explicit steps while the interval is within a few times their stability
 // limit, BDF beyond. Costs measured on this machine (bench_sampled): an explicit step about
 // 7 us (7 right-hand sides), a BDF interval from a cold restart about 270 us (17 steps, one
 // AD Jacobian): BDF pays when the interval needs more than about 40 explicit steps, i.e. when
@@ -37,13 +40,14 @@ constexpr double kExplicitStiffnessLimit = 150.0;
 Integrator Simulator::ChooseIntegrator(double interval) const {
   if (opt_.integrator != Integrator::kAuto) return opt_.integrator;
   if (!sampled_) return Integrator::kBdf;
+  if (SplitApplies(sc_)) return Integrator::kSplit;
   return interval * HeldThetaDecayRateBound(loop_) > kExplicitStiffnessLimit ? Integrator::kBdf : Integrator::kRk;
 }
 
 // The interval from t on is stepped by `which`: restarted at t from the state in force (the
 // other integrator's when it changes), or created there.
 void Simulator::UseIntegrator(Integrator which, double t, bool restart) {
-  std::unique_ptr<Stepper>& slot = which == Integrator::kRk ? rk_ : bdf_;
+  std::unique_ptr<Stepper>& slot = which == Integrator::kRk ? rk_ : which == Integrator::kBdf ? bdf_ : split_;
   ++intervals_;
   if (which == Integrator::kBdf) ++bdf_intervals_;
   if (!slot) {
@@ -294,12 +298,12 @@ void Simulator::Run(SimulationResult* result) {
   // The last state: a final row wherever the run ended.
   Capture(t_, State(), st_ ? st_->Q() : 0.0);
   try {
-    for (std::unique_ptr<Stepper>* s : {&rk_, &bdf_})
+    for (std::unique_ptr<Stepper>* s : {&rk_, &bdf_, &split_})
       if (*s) (*s)->AddStats(&sum_->solver);
   } catch (const SolverError&) {
     // counts only: the run's results stand
   }
-  sum_->solver.integrator = !rk_ ? "bdf" : !bdf_ ? "rk" : "rk, bdf on " + std::to_string(bdf_intervals_) +
+  sum_->solver.integrator = split_ ? "split" : !rk_ ? "bdf" : !bdf_ ? "rk" : "rk, bdf on " + std::to_string(bdf_intervals_) +
                                                                    " of " + std::to_string(intervals_) + " intervals";
   sum_->wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();
   Summarize(result);

@@ -150,9 +150,34 @@ const char* ToString(Integrator i) {
     case Integrator::kAuto: return "auto";
     case Integrator::kBdf: return "bdf";
     case Integrator::kRk: return "rk";
+    case Integrator::kSplit: return "split";
   }
   return "unknown";
 }
+
+bool SplitApplies(const Scenario& s) {
+  return s.sim.mode == SimMode::kSampled && s.sim.joint_period > 0.0 && !(s.adaptation.least_squares > 0);
+}
+
+const char* const kSplitNeeds =
+    "split only with sim.mode = \"sampled\", sim.joint_period > 0 (the torque held) and a constant Gamma "
+    "(adaptation.least_squares = 0)";
+
+bool IntegratorFromString(const std::string& name, Integrator* out) {
+  for (Integrator i : {Integrator::kAuto, Integrator::kBdf, Integrator::kRk, Integrator::kSplit}) {
+    if (name == ToString(i)) {
+      *out = i;
+      return true;
+    }
+  }
+  return false;
+}
+
+const char* const kIntegratorHelp =
+    "auto (continuous: bdf; sampled with the torque held: split; other sampled runs: rk, bdf on "
+    "stiff intervals), bdf (CVODES, restarted at every instant), rk (ARKODE explicit Runge-Kutta, "
+    "its step carried across instants) or split (torque held, constant Gamma: rk on the plant, "
+    "theta-hat by the held law's exact flow); README \"Integrators\"";
 
 const char* ToString(SimulationStatus s) {
   switch (s) {
@@ -188,6 +213,8 @@ void Simulate(const SimulationOptions& options, const Scenario& scenario, Simula
   if (!options.IsValid(&why)) throw std::invalid_argument("SimulationOptions: " + why);
   if (options.law != LawVariant::kCorrect && scenario.sim.mode == SimMode::kSampled)
     throw std::invalid_argument("SimulationOptions: the test-only law variants run in continuous mode only");
+  if (options.integrator == Integrator::kSplit && !SplitApplies(scenario))
+    throw std::invalid_argument(std::string("SimulationOptions: integrator ") + kSplitNeeds);
   *result = SimulationResult{};
   if (const std::optional<RunSizeRefusal> refused = CheckRunSize(options, scenario)) {
     result->summary.status = SimulationStatus::kBudgetExceeded;

@@ -53,8 +53,7 @@ struct PlantSimulator::Impl {
     }
     ComputeKinematics(self->robot, q, &self->rd);
     ComputeDynamics(self->robot, &self->rd);
-    const VectorNd Cdq = CoriolisTimesVelocity(self->robot, self->rd, dq);
-    const VectorNd ddq = self->rd.H.llt().solve(self->tau - Cdq - self->rd.G);
+    const VectorNd ddq = ForwardDynamics(self->robot, self->rd, dq, self->tau);
     for (int i = 0; i < n; ++i) {
       f[i] = dq(i);
       f[n + i] = ddq(i);

@@ -13,28 +13,64 @@
 namespace uvs {
 namespace detail {
 
+int Simulator::Guard(const double* v, int m, const char* what) {
+  for (int i = 0; i < m; ++i) {
+    if (!std::isfinite(v[i])) {
+      rhs_message_ = what;
+      rhs_nonfinite_ = true;
+      return 1;
+    }
+  }
+  return 0;
+}
+
 int Simulator::F(double, const double* x, double* f) {
   try {
-    for (int i = 0; i < nx_; ++i) {
-      if (!std::isfinite(x[i])) {
-        rhs_message_ = "non-finite state";
-        rhs_nonfinite_ = true;
-        return 1;
-      }
-    }
+    if (Guard(x, nx_, "non-finite state")) return 1;
     ClosedLoopRhs(plant_, loop_, x, f, &ws_);
-    for (int i = 0; i < nx_; ++i) {
-      if (!std::isfinite(f[i])) {
-        rhs_message_ = "non-finite right-hand side";
-        rhs_nonfinite_ = true;
-        return 1;
-      }
-    }
-    return 0;
+    return Guard(f, nx_, "non-finite right-hand side");
   } catch (const std::exception& e) {
     rhs_message_ = e.what();
     return -1;
   }
+}
+
+// H q-ddot = tau_held - C q-dot - G: the plant inside a joint interval (spec §11).
+int Simulator::HeldPlant::F(double, const double* x, double* f) {
+  Simulator& s = *s_;
+  const int n = s.n_;
+  try {
+    if (s.Guard(x, 2 * n, "non-finite state")) return 1;
+    const Eigen::Map<const Eigen::VectorXd> X(x, 2 * n);
+    const VectorNd q = X.head(n), dq = X.tail(n);
+    RobotData<double>& rd = s.ws_.plant.robot;
+    ComputeKinematics(*s.plant_.robot, q, &rd);
+    ComputeDynamics(*s.plant_.robot, &rd);
+    const VectorNd ddq = ForwardDynamics(*s.plant_.robot, rd, dq, s.loop_.tau_held);
+    for (int i = 0; i < n; ++i) {
+      f[i] = dq(i);
+      f[n + i] = ddq(i);
+    }
+    return s.Guard(f, 2 * n, "non-finite right-hand side");
+  } catch (const std::exception& e) {
+    s.rhs_message_ = e.what();
+    return -1;
+  }
+}
+
+// V-dot expected's plant part (spec §7); the split stepper adds -K1 K2 |Y theta-hat|^2's
+// integral from the flow.
+int Simulator::HeldPlant::QuadRate(const double* x, double* qdot) {
+  const Simulator& s = *s_;
+  const VectorNd dq = Eigen::Map<const Eigen::VectorXd>(x + s.n_, s.n_);
+  const Gains& g = s.model_.gains;
+  qdot[0] = LyapunovRateExpected(g.Kv, dq, g.K1, g.K2, 0.0);  // |Y theta-hat|^2 counted apart
+  return 0;
+}
+
+bool Simulator::FlowFrom(const double* theta_hat0, HeldFlow* flow) {
+  ctrl_.SetThetaHat(Eigen::Map<const Vector12d>(theta_hat0));
+  return ctrl_.Flow(flow);
 }
 
 int Simulator::Jacobian(const double* x, SUNMatrix J) {
@@ -83,7 +119,9 @@ double Simulator::ErrorPx(const double* x) {
 }
 
 void Simulator::TrackJoints(const double* x) {
-  const VectorNd tau = ClosedLoopOutputs(plant_, loop_, x, &ws_).tau.cwiseAbs();
+  // A held torque is the one in force (ClosedLoopOutputs would return it after evaluating the
+  // kinematics, the dynamics and the law for nothing: at every step end).
+  const VectorNd tau = loop_.torque_held ? loop_.tau_held.cwiseAbs() : ClosedLoopOutputs(plant_, loop_, x, &ws_).tau.cwiseAbs();
   const Eigen::Map<const Eigen::VectorXd> dq(x + n_, n_);
   if (last_.size() != 2 * n_ + 1) last_ = Eigen::VectorXd::Zero(2 * n_ + 1);
   last_.head(n_) = tau;

@@ -26,14 +26,27 @@ enum class JacobianMode {
 
 /// Which integrator steps between two instants of the clocks (README "Integrators").
 enum class Integrator {
-  kAuto,  ///< continuous mode: bdf; sampled mode: rk, and bdf on an interval where theta-hat's
-          ///< held decay is too fast for explicit steps (a stiff run)
+  kAuto,  ///< continuous mode: bdf; sampled mode with the torque held (joint_period > 0) and a
+          ///< constant Gamma: split; other sampled runs: rk, and bdf on an interval where
+          ///< theta-hat's held decay is too fast for explicit steps (a stiff run)
   kBdf,   ///< CVODES BDF (variable order, Newton on the exact Jacobian), restarted at every
           ///< instant: robust under any stiffness, but every restart begins at order 1
   kRk,    ///< ARKODE ERKStep, Dormand-Prince 5(4): one-step, its step size carries across
           ///< instants, no Jacobian; limited by stability on a stiff run
+  kSplit, ///< torque held (spec §11: joint_period > 0), constant Gamma only: inside a joint
+          ///< interval theta-hat does not act on the plant, so ERKStep integrates q, q-dot alone
+          ///< and theta-hat (and V-dot's theta-hat part) follows the held law's exact flow
+          ///< (core/held_flow.hpp, the controller's own Advance); no stiffness from theta-hat
 };
-const char* ToString(Integrator i);  ///< "auto", "bdf", "rk"
+const char* ToString(Integrator i);  ///< "auto", "bdf", "rk", "split"
+/// Whether Integrator::kSplit applies to s: sampled mode with the torque held (sim.joint_period
+/// > 0) and a constant Gamma (no least squares). kSplitNeeds says it for error messages.
+bool SplitApplies(const Scenario& s);
+extern const char* const kSplitNeeds;
+/// The integrator named by ToString's names; false for any other name.
+bool IntegratorFromString(const std::string& name, Integrator* out);
+/// What the integrators do, one line, for help texts (the CLI's, Python's docstring).
+extern const char* const kIntegratorHelp;
 
 struct SimulationOptions {
   JacobianMode jacobian = JacobianMode::kAutoDiff;  ///< bdf only (rk needs no Jacobian)

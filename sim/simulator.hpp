@@ -61,11 +61,11 @@ inline ControllerModel RunControllerModel(const Scenario& s) { return MakeContro
 
 // ---------------------------------------------------------------------------------------------
 
-class Simulator final : private OdeProblem {
+class Simulator final : private OdeProblem, private HeldFlowSource {
  public:
   Simulator(const SimulationOptions& options, const Scenario& s)
       : opt_(options), sc_(s), n_(s.robot.n()), p_(s.features.p()), nx_(2 * n_ + kThetaSize + (s.adaptation.least_squares > 0 ? kPTriangle : 0)),
-        noise_(s.noise.seed), model_(RunControllerModel(s)), ctrl_(model_) {
+        noise_(s.noise.seed), model_(RunControllerModel(s)), ctrl_(model_), held_plant_(this) {
     plant_.robot = &sc_.robot;
     plant_.features = &sc_.features;
     plant_.theta = sc_.camera.Theta();
@@ -95,6 +95,23 @@ class Simulator final : private OdeProblem {
   int RootFunctions(const double* x, double* g) override;
   int Jacobian(const double* x, SUNMatrix J) override;
   void SolverMessage(const std::string& message) override;
+  bool FlowFrom(const double* theta_hat0, HeldFlow* flow) override;
+  int Guard(const double* v, int m, const char* what);  // 1 with the message if v has a non-finite
+
+  // The split integrator's problem: the plant alone under the held torque, x = (q, q-dot),
+  // and V-dot's plant part -q-dot^T Kv q-dot as its quadrature.
+  class HeldPlant final : public OdeProblem {
+   public:
+    explicit HeldPlant(Simulator* s) : s_(s) {}
+    int F(double t, const double* x, double* f) override;
+    int QuadRate(const double* x, double* qdot) override;
+    int RootFunctions(const double* x, double* g) override { return s_->RootFunctions(x, g); }
+    int Jacobian(const double*, SUNMatrix) override { return -1; }  // explicit steps only
+    void SolverMessage(const std::string& message) override { s_->SolverMessage(message); }
+
+   private:
+    Simulator* s_;
+  };
 
   double ErrorPx(const double* x);  // max_i |xi_i - xi_d,i| under the true camera
   // The run's extremes with state x; last_ = (|tau|, |qdot|, error px) there (2n + 1).
@@ -134,6 +151,7 @@ class Simulator final : private OdeProblem {
   ControllerModel model_;
   AdaptiveController ctrl_;  // sampled mode: steps as a robot's controller would
   LoopController loop_;      // what the right-hand side sees of it
+  HeldPlant held_plant_;     // the split integrator's problem
   LoopWorkspace<double> ws_;
   std::unique_ptr<JacobianEvaluator> jac_;
   bool sampled_ = false, has_image_ = false;
@@ -150,7 +168,7 @@ class Simulator final : private OdeProblem {
   HistoryLog history_log_;          // every sample ever kept (history.csv)
 
   // The integrator and the run's bookkeeping across the stages of Run.
-  std::unique_ptr<Stepper> rk_, bdf_;  // created when first used
+  std::unique_ptr<Stepper> rk_, bdf_, split_;  // created when first used
   Stepper* st_ = nullptr;              // the one stepping
   Eigen::VectorXd start_;              // x(0)
   // The state reached: the integrator's, or x(0) before any (a run stopped at t = 0).

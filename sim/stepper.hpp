@@ -1,15 +1,19 @@
-// The integrators a run steps with (internal to sim/, not installed): CVODES's BDF and ARKODE's
-// explicit Runge-Kutta (ERKStep), behind the few operations the Simulator needs, so that the
-// stages of a run (sim/integrate.cpp) do not depend on which one is stepping.
+// The integrators a run steps with (internal to sim/, not installed): CVODES's BDF, ARKODE's
+// explicit Runge-Kutta (ERKStep) and the split stepper (ERKStep on the plant, theta-hat by its
+// exact flow), behind the few operations the Simulator needs, so that the stages of a run
+// (sim/integrate.cpp) do not depend on which one is stepping.
 //
-// Why two (README "Integrators"): between two clock instants of the sampled mode the right-hand
-// side is smooth, but it jumps at every instant (new held terms). A multistep method must start
-// again there from order 1 with a small first step and a fresh Jacobian: 9 to 17 steps and one
-// Jacobian per 2 ms joint-loop interval. A one-step method carries its step size across the
-// jump (ERKStepReset keeps the step-size history) and needs no Jacobian: about one step per
-// interval. Explicit, it is limited by stability where theta-hat's held decay
+// Why three (README "Integrators"): between two clock instants of the sampled mode the
+// right-hand side is smooth, but it jumps at every instant (new held terms). A multistep method
+// must start again there from order 1 with a small first step and a fresh Jacobian: 9 to 17
+// steps and one Jacobian per 2 ms joint-loop interval. A one-step method carries its step size
+// across the jump (ERKStepReset keeps the step-size history) and needs no Jacobian: about one
+// step per interval. Explicit, it is limited by stability where theta-hat's held decay
 // -K2 (Y^T Y)_held theta-hat is fast against the interval; there (sim/integrate.cpp) an interval
-// goes to BDF, whose restart then costs less than the explicit steps would.
+// goes to BDF, whose restart then costs less than the explicit steps would. When the joint loop
+// holds the torque, theta-hat does not act on the plant inside an interval at all: the split
+// stepper integrates q, q-dot alone and takes theta-hat (and V-dot's theta-hat part) from the
+// held law's closed-form flow, so that nothing stiff and nothing of theta-hat's is in the steps.
 #pragma once
 
 #include <memory>
@@ -17,6 +21,7 @@
 
 #include <sundials/sundials_matrix.h>
 
+#include "core/held_flow.hpp"
 #include "sim/simulate.hpp"
 
 namespace uvs {
@@ -38,6 +43,15 @@ class OdeProblem {
   ~OdeProblem() = default;
 };
 
+/// ERKStep's Butcher tables (ARKODE's built-in ones).
+enum class ErkMethod {
+  kDormandPrince,  ///< 7 stages, order 5(4), FSAL: the largest stability region of ARKODE's
+                   ///< order-5 tables, for the whole state with theta-hat's decay in it
+  kZonneveld,      ///< 5 stages, order 4(3), FSAL: for the plant alone (split), where nothing
+                   ///< stiff is left and one step per 2 ms interval costs 6 right-hand sides
+                   ///< against Dormand-Prince's 8 at the same tolerance
+};
+
 struct StepperSettings {
   int nx = 0, n_roots = 0;
   double rtol = 1e-8, atol = 1e-10;
@@ -45,6 +59,7 @@ struct StepperSettings {
   /// BDF: > 0 solves the Newton systems by the Schur complement over the entries from this
   /// index on (least squares' P, spec §13: sim/schur_solver.hpp); 0: CVODE's dense solver.
   int schur_block = 0;
+  ErkMethod erk = ErkMethod::kDormandPrince;  ///< rk (and split's inner stepper)
 };
 
 /// Return values of Stepper::Step besides the integrators' negative failure flags (CVODE's and
@@ -72,6 +87,17 @@ class Stepper {
   virtual const char* Name() const = 0;  ///< "bdf" or "rk"
 };
 
+/// theta-hat's exact flow after a restart, for the split stepper (the torque-held sampled mode).
+class HeldFlowSource {
+ public:
+  /// The flow from theta_hat0 (12) under the terms held from now until the next jump; false
+  /// when there is none of that form (least squares).
+  virtual bool FlowFrom(const double* theta_hat0, HeldFlow* flow) = 0;
+
+ protected:
+  ~HeldFlowSource() = default;
+};
+
 /// CVODES, BDF with Newton iterations on a dense matrix; restarted (CVodeReInit) at every jump.
 std::unique_ptr<Stepper> MakeBdfStepper(OdeProblem* problem, const StepperSettings& s, double t0,
                                         const double* x0, double Q0);
@@ -79,6 +105,15 @@ std::unique_ptr<Stepper> MakeBdfStepper(OdeProblem* problem, const StepperSettin
 /// error control; ERKStepReset at every jump keeps the step size.
 std::unique_ptr<Stepper> MakeErkStepper(OdeProblem* problem, const StepperSettings& s, double t0,
                                        const double* x0, double Q0);
+
+/// The torque-held sampled mode (spec §11): ERKStep on `plant`, the robot alone under the held
+/// torque (x = q, q-dot: 2n = s.nx - 12 numbers; its QuadRate is V-dot's plant part), and
+/// theta-hat from the flow `flows` gives at each restart. The stepper's state is the whole x
+/// (2n + 12) and its quadrature adds residual_weight times the flow's residual integral (V-dot's
+/// theta-hat part, -K1 K2 |Y theta-hat|^2). theta-hat is no state of the integrator: its
+/// stiffness and its error estimate stay out of the step size.
+std::unique_ptr<Stepper> MakeSplitStepper(OdeProblem* plant, HeldFlowSource* flows, const StepperSettings& s,
+                                          double residual_weight, double t0, const double* x0, double Q0);
 
 }  // namespace detail
 }  // namespace uvs

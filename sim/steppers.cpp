@@ -195,7 +195,8 @@ class ErkStepper final : public Stepper {
     Check(ERKStepSetErrHandlerFn(ark, ErrorHandler, p_), "ERKStepSetErrHandlerFn");
     Check(ERKStepSetUserData(ark, this), "ERKStepSetUserData");
     Check(ERKStepSStolerances(ark, s.rtol, s.atol), "ERKStepSStolerances");
-    Check(ERKStepSetTableNum(ark, ARKODE_DORMAND_PRINCE_7_4_5), "ERKStepSetTableNum");
+    Check(ERKStepSetTableNum(ark, s.erk == ErkMethod::kZonneveld ? ARKODE_ZONNEVELD_5_3_4 : ARKODE_DORMAND_PRINCE_7_4_5),
+          "ERKStepSetTableNum");
     Check(ERKStepSetMaxNumSteps(ark, 100000), "ERKStepSetMaxNumSteps");
     if (s.n_roots > 0) {
       Check(ERKStepRootInit(ark, s.n_roots, Roots), "ERKStepRootInit");

@@ -9,7 +9,7 @@ include(GoogleTest)
 # One test program per source folder, mirroring it.
 add_executable(test_core
   core/test_robot.cpp core/test_camera.cpp core/test_law.cpp core/test_format.cpp
-  core/test_history.cpp core/test_controller.cpp)
+  core/test_history.cpp core/test_controller.cpp core/test_held_flow.cpp)
 target_include_directories(test_core PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(test_core PRIVATE uvs_core uvs_io ${orocos_kdl_LIBRARIES} GTest::gtest_main)
 gtest_discover_tests(test_core DISCOVERY_TIMEOUT 60)

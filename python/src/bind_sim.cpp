@@ -17,6 +17,8 @@ namespace {
 void CheckValid(const uvs::SimulationOptions& o, const ScenarioHandle& h, const std::string& where) {
   std::string why;
   if (!o.IsValid(&why)) throw uvs::InputError(where, 0, "", "valid options", why);
+  if (o.integrator == uvs::Integrator::kSplit && !uvs::SplitApplies(h.s))
+    throw uvs::InputError(h.source, 0, "integrator", uvs::kSplitNeeds, "\"split\"");
   if (const std::optional<uvs::RunSizeRefusal> r = uvs::CheckRunSize(o, h.s))
     throw uvs::InputError(h.source, 0, r->key, r->expected, r->found);
 }
@@ -94,11 +96,9 @@ void BindSim(py::module_& m) {
       .def_property("integrator",
                     [](const uvs::SimulationOptions& o) { return std::string(uvs::ToString(o.integrator)); },
                     [](uvs::SimulationOptions& o, const std::string& v) {
-                      if (v != "auto" && v != "bdf" && v != "rk")
-                        throw uvs::InputError("uvs.simulate", 0, "integrator", "\"auto\", \"bdf\" or \"rk\"", '"' + v + '"');
-                      o.integrator = v == "bdf" ? uvs::Integrator::kBdf : v == "rk" ? uvs::Integrator::kRk : uvs::Integrator::kAuto;
-                    }, "\"auto\" (continuous: bdf; sampled: rk, bdf on stiff intervals), \"bdf\" (CVODES, restarted at "
-                       "every instant) or \"rk\" (ARKODE explicit Dormand-Prince, its step carried across instants)")
+                      if (!uvs::IntegratorFromString(v, &o.integrator))
+                        throw uvs::InputError("uvs.simulate", 0, "integrator", "\"auto\", \"bdf\", \"rk\" or \"split\"", '"' + v + '"');
+                    }, uvs::kIntegratorHelp)
       .def_readwrite("max_steps", &uvs::SimulationOptions::max_steps, "CVODE steps over the whole run (beyond: status failed)")
       .def_readwrite("max_history_work", &uvs::SimulationOptions::max_history_work,
                      "a recorded-history run whose candidates x record_max exceed this is refused before it starts")

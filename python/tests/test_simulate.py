@@ -143,6 +143,17 @@ class SimulateFromPython(unittest.TestCase):
         self.assertNotEqual(fd.summary["solver"], ad.summary["solver"])
         self.assertAlmostEqual(fd.summary["final_error_px"], ad.summary["final_error_px"], delta=1e-3)
 
+    def test_integrator_split_where_the_torque_is_held_and_input_error_elsewhere(self):
+        self.assertEqual(uvs.SimulationOptions().integrator, "auto")
+        held = uvs.preset("thesis-experiment").with_(**{"sim.duration": 0.5})
+        self.assertEqual(uvs.simulate(held).summary["solver"]["integrator"], "split")
+        self.assertEqual(uvs.simulate(held, integrator="rk").summary["solver"]["integrator"], "rk")
+        with self.assertRaises(uvs.InputError) as e:
+            uvs.simulate(self.s, integrator="split")  # continuous
+        self.assertIn("joint_period", str(e.exception))
+        with self.assertRaises(uvs.InputError):
+            uvs.simulate(held, integrator="euler")
+
     def test_a_run_that_stops_is_a_status(self):
         r = uvs.simulate(self.s, step_budget=10)
         self.assertEqual(r.status, "budget_exceeded")

@@ -200,6 +200,22 @@ TEST(CliSimulate, HistoryAndSampledColumns) {
   EXPECT_NE(traj.substr(0, traj.find('\n')).find("mu1,mv1,mu2,mv2,mu3,mv3"), std::string::npos);
 }
 
+TEST(CliSimulate, IntegratorSplitOnTorqueHeldRunsOnlyAndAutoPicksIt) {
+  const std::string dir = TempDir() + "/split";
+  for (const char* which : {"auto", "split"}) {
+    const CommandResult r = Uvs(std::string("simulate --preset thesis-experiment --set sim.duration=1 --integrator ") +
+                                which + " -o " + dir + " --force");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(Slurp(dir + "/summary.json").find("\"integrator\": \"split\""), std::string::npos) << which;
+  }
+  // The joint loop continuous: theta-hat acts on the torque inside the interval, no split.
+  const CommandResult bad = Uvs("simulate --preset thesis-experiment --set sim.joint_period=0 --set sim.velocity=exact "
+                                "--integrator split -o " + TempDir() + "/nosplit");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("sim.joint_period = 0"), std::string::npos) << bad.err;
+  EXPECT_FALSE(Exists(TempDir() + "/nosplit/summary.json"));
+}
+
 TEST(CliSimulate, StoppedRunExitsThreeAndStillWrites) {
   const std::string dir = TempDir() + "/stop";
   const CommandResult r = Uvs("simulate --preset thesis-experiment --set sim.joint_period=0.12 --set sim.duration=3 -o " + dir);

@@ -137,18 +137,22 @@ long Intervals(const Scenario& s) {
 
 TEST(SampledIntegrators, OneStepPerJointLoopIntervalOnTheExperiment) {
   const Scenario s = LoadScenarioPreset("thesis-experiment");
-  const SimulationResult r = RunWith(s, Integrator::kAuto);
-  ASSERT_EQ(r.summary.solver.integrator, "rk");
-  const double n = static_cast<double>(Intervals(s));  // 15000 intervals of 2 ms
-  // The step size carries across the instants: one Dormand-Prince step (6 stages and the
-  // end-of-step derivative) per interval, and one derivative after each restart, plus the few
-  // that ARKODE's quintic Hermite dense output costs in the steps where peaks are refined (55
-  // here). With a cold restart (CVODE's 9 to 17 steps per interval) both would be several times
-  // larger.
-  EXPECT_LE(static_cast<double>(r.summary.solver.steps), 1.01 * n);
-  EXPECT_LE(static_cast<double>(r.summary.solver.rhs_evals), 8.02 * n);
-  EXPECT_EQ(r.summary.solver.jac_evals, 0);
-  EXPECT_EQ(r.summary.solver.restarts, Intervals(s) - 1);
+  for (Integrator which : {Integrator::kAuto, Integrator::kRk}) {
+    const SimulationResult r = RunWith(s, which);
+    // auto: the torque is held, so split (the plant's 2n numbers in the steps); rk: the whole state.
+    ASSERT_EQ(r.summary.solver.integrator, which == Integrator::kAuto ? "split" : "rk");
+    const double n = static_cast<double>(Intervals(s));  // 15000 intervals of 2 ms
+    // The step size carries across the instants: one step per interval, and one derivative after
+    // each restart, plus the few that ARKODE's Hermite dense output costs in the steps where peaks
+    // are refined (55 here). rk: a Dormand-Prince step (7 stages, the last the end-of-step
+    // derivative) on the whole state; split: a Zonneveld step (5 stages, FSAL too) on the plant.
+    // With a cold restart (CVODE's 9 to 17 steps per interval) both would be several times larger.
+    const double rhs_per_interval = which == Integrator::kAuto ? 6.0 : 8.0;
+    EXPECT_LE(static_cast<double>(r.summary.solver.steps), 1.01 * n);
+    EXPECT_LE(static_cast<double>(r.summary.solver.rhs_evals), (rhs_per_interval + 0.02) * n);
+    EXPECT_EQ(r.summary.solver.jac_evals, 0);
+    EXPECT_EQ(r.summary.solver.restarts, Intervals(s) - 1);
+  }
 }
 
 TEST(SampledIntegrators, StiffIntervalsGoToBdfUnderAuto) {
@@ -193,7 +197,7 @@ TEST(SampledIntegrators, RootsPeaksAndCrossingsWhereTheReferencePutsThem) {
     const Scenario s = LoadScenarioPreset(runs[k].first, runs[k].second);
     const SimulationResult a = Reference(s), b = RunWith(s, Integrator::kAuto);
     const std::string what = "run " + std::to_string(k) + ": " + b.summary.reason + " / reference " + a.summary.reason;
-    ASSERT_EQ(b.summary.solver.integrator, "rk") << what;
+    ASSERT_EQ(b.summary.solver.integrator, k == 2 ? "split" : "rk") << what;
     EXPECT_EQ(a.summary.status, b.summary.status) << what;
     if (k == 0) {
       EXPECT_NE(b.summary.reason.find("left the image"), std::string::npos) << what;
@@ -217,6 +221,74 @@ TEST(SampledIntegrators, RootsPeaksAndCrossingsWhereTheReferencePutsThem) {
     for (std::size_t row = 0; row < a.trajectory.rows.size(); ++row)
       ASSERT_NEAR(a.trajectory.rows[row][0], b.trajectory.rows[row][0], kEventTimeTol) << what << " row " << row;
   }
+}
+
+// ---- The split integrator (torque held): theta-hat by the held law's exact flow
+
+// Relative error per block (q, dq, theta, V-dot's integral) of r against ref, row by row (the
+// same row times: the output grid and the camera instants).
+std::array<double, 4> ErrorBetween(const SimulationResult& ref, const SimulationResult& r) {
+  const Table& a = ref.trajectory;
+  const Table& b = r.trajectory;
+  EXPECT_EQ(a.rows.size(), b.rows.size());
+  std::array<double, 4> diff{0, 0, 0, 0}, norm{0, 0, 0, 0};
+  const std::array<std::pair<const char*, int>, 4> blocks{{{"q", 3}, {"dq", 3}, {"theta", 12}, {"Vdot_integral", 0}}};
+  for (std::size_t k = 0; k < std::min(a.rows.size(), b.rows.size()); ++k) {
+    for (int bl = 0; bl < 4; ++bl) {
+      for (int i = 0; i < std::max(1, blocks[bl].second); ++i) {
+        const std::string col = blocks[bl].first + (blocks[bl].second ? std::to_string(i + 1) : "");
+        const double xr = a.rows[k][a.Column(col)];
+        diff[bl] = std::max(diff[bl], std::abs(b.rows[k][b.Column(col)] - xr));
+        norm[bl] = std::max(norm[bl], std::abs(xr));
+      }
+    }
+  }
+  for (int bl = 0; bl < 4; ++bl) diff[bl] /= norm[bl];
+  return diff;
+}
+
+TEST(SampledIntegrators, SplitIsAsAccurateAsTheRestartedBdfOnTorqueHeldRuns) {
+  // Against BDF at rtol 1e-11, the split integrator's error at the scenario's rtol is at most
+  // kErrorGrowthAllowed times the restarted BDF's (today's code path, --integrator bdf), on:
+  // single-rate 2 ms (spec §11: T_j = T_s), the same with K2 x 100 (theta-hat's fastest rate
+  // ~1e5 1/s: no explicit step of the whole state survives 2 ms), and the experiment's two clocks
+  // with encoder differences (no quantization: rounding can flip a pixel).
+  const std::vector<std::pair<const char*, std::vector<std::string>>> runs = {
+      {"thesis-sim2", {"sim.duration=2", "sim.mode=sampled", "sim.sample_period=0.002", "sim.joint_period=0.002",
+                       "sim.output_period=0.1"}},
+      {"thesis-sim2", {"sim.duration=1", "sim.mode=sampled", "sim.sample_period=0.002", "sim.joint_period=0.002",
+                       "gains.K2=0.04", "sim.output_period=0.1"}},
+      {"thesis-experiment", {"sim.duration=4", "noise.quantize=false", "sim.output_period=0.1"}},
+  };
+  for (const auto& [preset, set] : runs) {
+    const Scenario s = LoadScenarioPreset(preset, set);
+    const SimulationResult ref = Reference(s), split = RunWith(s, Integrator::kAuto), bdf = RunWith(s, Integrator::kBdf);
+    ASSERT_EQ(split.summary.solver.integrator, "split");
+    ASSERT_EQ(split.summary.status, ref.summary.status) << split.summary.reason;
+    // V-dot's integral (the Lyapunov check's input) too: the flow's closed-form part and the
+    // plant's quadrature together as close to the reference as BDF's one quadrature.
+    const std::array<double, 4> e_split = ErrorBetween(ref, split), e_bdf = ErrorBetween(ref, bdf);
+    const char* block[] = {"q", "dq", "theta", "Vdot_integral"};
+    for (int b = 0; b < 4; ++b) {
+      std::printf("  %s %s %s: split %.2g, bdf %.2g\n", preset, set[set.size() - 2].c_str(), block[b], e_split[b], e_bdf[b]);
+      EXPECT_LE(e_split[b], kErrorGrowthAllowed * e_bdf[b])
+          << preset << " " << set[set.size() - 2] << " " << block[b] << ": split " << e_split[b] << ", bdf " << e_bdf[b];
+    }
+  }
+}
+
+TEST(SampledIntegrators, SplitNeedsTheTorqueHeldAndAConstantGamma) {
+  SimulationOptions o;
+  o.integrator = Integrator::kSplit;
+  SimulationResult r;
+  EXPECT_THROW(Simulate(o, LoadScenarioPreset("thesis-sim2", {"sim.duration=0.1"}), &r), std::invalid_argument);
+  EXPECT_THROW(Simulate(o, LoadScenarioPreset("thesis-sim2", {"sim.duration=0.1", "sim.mode=sampled"}), &r),
+               std::invalid_argument);
+  // Least squares: P varies inside the interval; auto keeps the whole state in the steps.
+  const Scenario ls = LoadScenarioPreset("calibrating", {"sim.duration=0.2", "sim.mode=sampled", "sim.sample_period=0.01",
+                                                         "sim.joint_period=0.002", "adaptation.least_squares=1e-6"});
+  EXPECT_THROW(Simulate(o, ls, &r), std::invalid_argument);
+  EXPECT_NE(RunWith(ls, Integrator::kAuto).summary.solver.integrator, "split");
 }
 
 }  // namespace
