@@ -25,50 +25,149 @@ using namespace scenario_sections;
 // some non-ASCII code points as whitespace: outside strings, and in multi-line basic strings
 // ("""...""") after a backslash. So such text is refused before the parser sees it: every byte
 // >= 0x80 must stand in a comment, a "..." string or a '...' / '''...''' literal string.
-void CheckNonAsciiPlacement(const std::string& text, const std::string& file) {
-  enum class In { kNothing, kComment, kBasic, kLiteral, kMultiBasic, kMultiLiteral } in = In::kNothing;
-  int line = 1;
-  const std::size_t bom = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a UTF-8 BOM is allowed
-  for (std::size_t i = bom; i < text.size(); ++i) {
-    const char c = text[i];
-    const bool three = i + 2 < text.size() && text[i + 1] == c && text[i + 2] == c;
-    if (c == '\n') {
-      ++line;
-      if (in == In::kComment || in == In::kBasic || in == In::kLiteral) in = In::kNothing;
-      continue;
+//
+// Where a string starts is judged as TOML's grammar has it, not by the first quote: a quote
+// inside a bad token (x = 9y"θ", x = 9y["θ"], x = 9y="θ") opens no string for toml++, which
+// scans the token on to a value terminator and meets the non-ASCII character there (the
+// 10-minute fuzz run found the first). A quote opens a string only where a token may start: at
+// a line's start, after a key's `=`, after a `[` or `{` that opens an array, an inline table or
+// a table header, after `,` inside them, and after a dotted key's `.`.
+class NonAsciiPlacement {
+ public:
+  NonAsciiPlacement(const std::string& text, const std::string& file) : text_(text), file_(file) {}
+
+  void Check() {
+    const std::size_t bom = text_.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a UTF-8 BOM is allowed
+    for (i_ = bom; i_ < text_.size(); ++i_) {
+      const char c = text_[i_];
+      if (c == '\n') {
+        NewLine();
+      } else if (static_cast<unsigned char>(c) >= 0x80) {
+        NonAscii();
+      } else if (in_ == In::kNothing) {
+        Outside(c);
+      } else {
+        Inside(c);
+      }
     }
-    if (static_cast<unsigned char>(c) >= 0x80) {
-      if (in == In::kNothing || in == In::kMultiBasic)
-        throw InputError(file, line, "",
-                         in == In::kNothing ? "non-ASCII text only in strings and comments (TOML)"
-                                            : "ASCII text in a multi-line \"\"\" string (use \"...\" or \'\'\'...\'\'\')",
-                         "a non-ASCII character");
-      continue;
+  }
+
+ private:
+  enum class In { kNothing, kComment, kBasic, kLiteral, kMultiBasic, kMultiLiteral };
+
+  bool Three(char c) const { return i_ + 2 < text_.size() && text_[i_ + 1] == c && text_[i_ + 2] == c; }
+
+  void NewLine() {
+    ++line_;
+    if (in_ == In::kComment || in_ == In::kBasic || in_ == In::kLiteral) in_ = In::kNothing;
+    if (in_ != In::kNothing) return;
+    token_start_ = true;  // a key at depth 0, an element of a multi-line array
+    key_position_ = brackets_.empty();
+  }
+
+  void NonAscii() const {
+    if (in_ == In::kNothing || in_ == In::kMultiBasic)
+      throw InputError(file_, line_, "",
+                       in_ == In::kNothing ? "non-ASCII text only in strings and comments (TOML)"
+                                           : "ASCII text in a multi-line \"\"\" string (use \"...\" or \'\'\'...\'\'\')",
+                       "a non-ASCII character");
+  }
+
+  // An ASCII character outside strings and comments: may a token start after it?
+  void Outside(char c) {
+    if (c == ' ' || c == '\t') return;
+    if (c == '#') {
+      in_ = In::kComment;
+      return;
     }
-    switch (in) {
-      case In::kNothing:
-        if (c == '#') in = In::kComment;
-        else if (c == '"') in = three ? (i += 2, In::kMultiBasic) : In::kBasic;
-        else if (c == '\'') in = three ? (i += 2, In::kMultiLiteral) : In::kLiteral;
-        break;
+    const bool start = token_start_;
+    token_start_ = false;
+    switch (c) {
+      case '"':
+      case '\'':
+        if (start) Open(c);  // else a bad token's character: what follows stays outside
+        return;
+      case '[':
+      case '{':
+        if (!start) return;
+        // a table header ([ and [[ at a key's place) and an inline table read keys; an array values
+        key_position_ = c == '{' || (key_position_ && (brackets_.empty() || brackets_ == "["));
+        brackets_.push_back(c);
+        token_start_ = true;
+        return;
+      case ']':
+      case '}':
+        if (!brackets_.empty()) brackets_.pop_back();
+        key_position_ = false;
+        return;
+      case '=':
+        token_start_ = key_position_ && !start;  // after a key: its value; any other '=' is a bad token's
+        key_position_ = false;
+        return;
+      case ',':
+        if (brackets_.empty()) return;
+        token_start_ = true;
+        key_position_ = brackets_.back() == '{';
+        return;
+      case '.':
+        token_start_ = key_position_ && !start;  // a dotted key's next part; in a value, a number's
+        return;
+      default:
+        return;  // a bare key's or a value's character
+    }
+  }
+
+  void Open(char quote) {
+    const bool three = Three(quote);
+    if (three) i_ += 2;
+    in_ = quote == '"' ? (three ? In::kMultiBasic : In::kBasic) : (three ? In::kMultiLiteral : In::kLiteral);
+  }
+
+  // An ASCII character inside a string or a comment: where it ends.
+  void Inside(char c) {
+    switch (in_) {
       case In::kBasic:
-        if (c == '\\') ++i;  // an escape: the next character is not the closing quote
-        else if (c == '"') in = In::kNothing;
+        if (c == '\\') ++i_;  // an escape: the next character is not the closing quote
+        else if (c == '"') Close(0);
         break;
       case In::kMultiBasic:
-        if (c == '\\' && i + 1 < text.size() && text[i + 1] != '\n') ++i;
-        else if (c == '"' && three) in = (i += 2, In::kNothing);
+        if (c == '\\' && i_ + 1 < text_.size() && text_[i_ + 1] != '\n') ++i_;
+        else if (c == '"' && Three(c)) Close(2);
         break;
       case In::kLiteral:
-        if (c == '\'') in = In::kNothing;
+        if (c == '\'') Close(0);
         break;
       case In::kMultiLiteral:
-        if (c == '\'' && three) in = (i += 2, In::kNothing);
+        if (c == '\'' && Three(c)) Close(2);
         break;
       case In::kComment:
+      case In::kNothing:
         break;
     }
   }
+
+  // The closing quote at i_ and `more` more of its delimiter; a multi-line string's content may
+  // end in up to two quotes of its own ("""a"""" is a").
+  void Close(int more) {
+    const char q = text_[i_];
+    i_ += more;
+    for (int k = 0; more && k < 2 && i_ + 1 < text_.size() && text_[i_ + 1] == q; ++k) ++i_;
+    in_ = In::kNothing;
+    token_start_ = false;
+  }
+
+  const std::string& text_;
+  const std::string& file_;
+  std::size_t i_ = 0;
+  int line_ = 1;
+  In in_ = In::kNothing;
+  std::string brackets_;      // the [ and { open outside strings, innermost last
+  bool token_start_ = true;   // a token (key, value, string) may start at the next character
+  bool key_position_ = true;  // a key is read here: '=' ends it, '.' continues it
+};
+
+void CheckNonAsciiPlacement(const std::string& text, const std::string& file) {
+  NonAsciiPlacement(text, file).Check();
 }
 
 // A value as written, with where it was given (RawValue). The line is the value's own,

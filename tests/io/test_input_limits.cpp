@@ -57,6 +57,39 @@ TEST(InputLimits, NonAsciiTextOutsideStringsIsRefusedBeforeTheParser) {
   EXPECT_EQ(ParseScenario("\xEF\xBB\xBF" + preset, "s.toml").name, ParseScenario(preset, "s.toml").name);
 }
 
+// A quote inside a bad token opens no string for toml++ (it scans the token on to a value
+// terminator): the 10-minute fuzz run's input (fuzz/regressions/scenario/
+// toml-unreachable-quote-in-token-*) had `name = 999..9y999"thesis-si<U+FEEF>m2"`. Where TOML
+// opens a string, non-ASCII text stays allowed.
+TEST(InputLimits, AQuoteInsideABadTokenOpensNoString) {
+  const std::string preset = ScenarioPresets().front().text;
+  const auto error_of = [&](const std::string& extra) -> std::string {
+    try {
+      ParseScenario(preset + "\n" + extra + "\n", "s.toml");
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  const std::string theta = "\xCE\xB8", feef = "\xEF\xBB\xAF";  // U+03B8, U+FEEF: both reach it
+  for (const std::string& bad : {"x = 9y999\"a" + feef + "b\"", "x = 9y[\"" + theta + "\"]", "x = 9y=\"" + theta + "\"",
+                                 "x = 1.'" + theta + "'", "x = 1 \"" + theta + "\"", "x = [9y\"" + theta + "\"]",
+                                 "x = \"a\"\"" + theta + "\"", "[t] \"" + theta + "\""}) {
+    const std::string e = error_of(bad);
+    EXPECT_NE(e.find("non-ASCII text only in strings and comments"), std::string::npos) << bad << ": " << e;
+  }
+  // Strings where TOML has them (in [campaign], kept as written, so that no key is unknown):
+  // quoted and dotted keys, arrays, inline tables, multi-line literal strings, table headers.
+  for (const std::string& good :
+       {"[campaign]\n\"" + theta + "\" = 1", "[campaign]\na.'" + theta + "'.b = 2", "[campaign]\nx = [1.5, '" + theta + "']",
+        "[campaign]\nt = {a = \"" + theta + "\", '" + theta + "' = [\"" + theta + "\"]}",
+        "[campaign]\nm = '''" + theta + "\n" + theta + "''''", "[campaign]\nx = [\n  \"" + theta + "\",\n]",
+        "[campaign.'" + theta + "']", "[[campaign.\"" + theta + "\"]]"}) {
+    const std::string e = error_of(good);
+    EXPECT_EQ(e.find("non-ASCII"), std::string::npos) << good << ": " << e;
+  }
+}
+
 TEST(InputLimits, IntegerKeysAreRangeCheckedBeforeConversion) {
   // 2^32 truncated to int 0 (then erase(begin() - 1): a segfault); 2^31 ran as no delay.
   for (const char* set : {"adaptation.record_max=4294967296", "adaptation.record_max=0", "adaptation.record_max=-1",
