@@ -29,8 +29,8 @@ std::unique_ptr<Stepper> Simulator::MakeStepper(Integrator which, double t, cons
 }
 
 // auto, sampled mode with the torque held and a constant Gamma: split (theta-hat is out of the
-// steps, SplitApplies). Other sampled runs: explicit steps while the interval is within a few times their stability
-// limit, BDF beyond. Costs measured on this machine (bench_sampled): an explicit step about
+// steps, SplitApplies). Other sampled runs: explicit steps while the interval is within a few
+// times their stability limit, BDF beyond. Costs measured on this machine (bench_sampled): an explicit step about
 // 7 us (7 right-hand sides), a BDF interval from a cold restart about 270 us (17 steps, one
 // AD Jacobian): BDF pays when the interval needs more than about 40 explicit steps, i.e. when
 // its length times theta-hat's fastest rate exceeds about 40 x 3.3. The rate is bounded by

@@ -86,7 +86,7 @@ const char* ToString(SimulationStatus s);  ///< "not_run", "converged", ..., "bu
 struct SolverStats {
   long steps = 0, rhs_evals = 0, jac_evals = 0, error_test_fails = 0, nonlinear_conv_fails = 0;
   long restarts = 0;  ///< integrator restarts at sample/record instants
-  /// The integrator(s) that stepped: "bdf", "rk", or "rk, bdf on N of M intervals" (auto).
+  /// The integrator(s) that stepped: "bdf", "rk", "split", or "rk, bdf on N of M intervals" (auto).
   std::string integrator;
 };
 
