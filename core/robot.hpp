@@ -268,6 +268,22 @@ VecN<S> ForwardDynamics(const RobotModel& model, const RobotData<S>& data, const
   return data.H.llt().solve(tau - Cdq - data.G);
 }
 
+/// The robot's state rate under a torque: x = (q, q-dot) (2n), x-dot = (q-dot, ForwardDynamics)
+/// (spec §2), into xdot (2n). Computes the kinematics and dynamics at q into data.
+template <class S>
+void PlantRate(const RobotModel& model, const S* x, const VecN<S>& tau, RobotData<S>* data, S* xdot) {
+  const int n = model.n();
+  const VecN<S> q = Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, 1>>(x, n);
+  const VecN<S> dq = Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, 1>>(x + n, n);
+  ComputeKinematics(model, q, data);
+  ComputeDynamics(model, data);
+  const VecN<S> ddq = ForwardDynamics(model, *data, dq, tau);
+  for (int i = 0; i < n; ++i) {
+    xdot[i] = dq(i);
+    xdot[n + i] = ddq(i);
+  }
+}
+
 /// Convenience for double: everything at (q, qdot).
 struct DynamicsTerms {
   MatrixNd H, C;   ///< C from the Christoffel symbols (CoriolisMatrix)

@@ -44,20 +44,11 @@ struct PlantSimulator::Impl {
     auto* self = static_cast<Impl*>(user);
     const double* x = N_VGetArrayPointer(y);
     double* f = N_VGetArrayPointer(ydot);
-    const int n = self->n;
-    const VectorNd q = Eigen::Map<const Eigen::VectorXd>(x, n);
-    const VectorNd dq = Eigen::Map<const Eigen::VectorXd>(x + n, n);
-    if (!q.allFinite() || !dq.allFinite()) {
+    if (!Eigen::Map<const Eigen::VectorXd>(x, 2 * self->n).allFinite()) {
       self->message = "non-finite state";
       return 1;
     }
-    ComputeKinematics(self->robot, q, &self->rd);
-    ComputeDynamics(self->robot, &self->rd);
-    const VectorNd ddq = ForwardDynamics(self->robot, self->rd, dq, self->tau);
-    for (int i = 0; i < n; ++i) {
-      f[i] = dq(i);
-      f[n + i] = ddq(i);
-    }
+    PlantRate(self->robot, x, self->tau, &self->rd, f);
     return 0;
   }
   static void ErrorHandler(int, const char* module, const char* function, char* msg, void* user) {

@@ -41,16 +41,7 @@ int Simulator::HeldPlant::F(double, const double* x, double* f) {
   const int n = s.n_;
   try {
     if (s.Guard(x, 2 * n, "non-finite state")) return 1;
-    const Eigen::Map<const Eigen::VectorXd> X(x, 2 * n);
-    const VectorNd q = X.head(n), dq = X.tail(n);
-    RobotData<double>& rd = s.ws_.plant.robot;
-    ComputeKinematics(*s.plant_.robot, q, &rd);
-    ComputeDynamics(*s.plant_.robot, &rd);
-    const VectorNd ddq = ForwardDynamics(*s.plant_.robot, rd, dq, s.loop_.tau_held);
-    for (int i = 0; i < n; ++i) {
-      f[i] = dq(i);
-      f[n + i] = ddq(i);
-    }
+    PlantRate(*s.plant_.robot, x, s.loop_.tau_held, &s.ws_.plant.robot, f);
     return s.Guard(f, 2 * n, "non-finite right-hand side");
   } catch (const std::exception& e) {
     s.rhs_message_ = e.what();
