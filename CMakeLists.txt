@@ -24,6 +24,13 @@ find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# The CLI's verbs are glue: parsing, files, calls into the libraries, which do the arithmetic.
+# This flag, when set, replaces the build type's optimisation for the uvs executable's own
+# sources only. make asan sets -O0: in the sanitizer tree they then compile ~35 % faster (CI's
+# sanitizer budget, issue 11) and the CLI runs take 1 s longer; ASan misses nothing at -O0.
+# (The tests, measured the same way, lost at run time what they gained: 16 s -> 55 s of ctest.)
+set(UVS_CLI_OPTIMIZATION "" CACHE STRING "Optimisation flag for the uvs executable's own sources (e.g. -O0); empty: the build type's")
+
 # libFuzzer (fuzz/): every library gets the coverage instrumentation the fuzzer steers by;
 # only the fuzz executables link libFuzzer's main. Sanitizers come from CMAKE_CXX_FLAGS
 # (make asan: one clang tree for the sanitizer tests and the fuzzers).
@@ -139,6 +146,7 @@ if(MPI_CXX_FOUND)
   target_link_libraries(uvs PRIVATE MPI::MPI_CXX)
 endif()
 target_link_libraries(uvs PRIVATE uvs_reports uvs_io uvs_sim uvs_identify uvs_verify uvs_tune uvs_campaigns uvs_core CLI11::CLI11 Ceres::ceres)
+target_compile_options(uvs PRIVATE ${UVS_CLI_OPTIMIZATION})
 
 include(cmake/Install.cmake)
 

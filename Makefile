@@ -8,7 +8,8 @@ JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 DEMO  ?= results/demo
 # One clang tree for the sanitizers and the fuzzers. -O1 -g with assertions on (no NDEBUG:
 # Eigen's index checks and nlohmann's JSON_ASSERT stay), _GLIBCXX_ASSERTIONS for std::vector
-# bounds; every UBSan report is fatal.
+# bounds; every UBSan report is fatal. The CLI's own sources at -O0 (UVS_CLI_OPTIMIZATION,
+# CMakeLists.txt says why).
 ASAN_BUILD   ?= build-asan
 SAN_FLAGS    := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
 FUZZ_SECONDS ?= 60
@@ -58,7 +59,8 @@ asan-build: deps
 	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" \
 	  -DCMAKE_CXX_FLAGS="$(SAN_FLAGS) -D_GLIBCXX_ASSERTIONS" -DCMAKE_EXE_LINKER_FLAGS="$(SAN_FLAGS)" \
 	  -DCMAKE_SHARED_LINKER_FLAGS="$(SAN_FLAGS)" \
-	  -DUVS_BUILD_TESTS=ON -DUVS_BUILD_BENCH=OFF -DUVS_BUILD_FUZZ=ON -DUVS_BUILD_PYTHON=OFF
+	  -DUVS_BUILD_TESTS=ON -DUVS_BUILD_BENCH=OFF -DUVS_BUILD_FUZZ=ON -DUVS_BUILD_PYTHON=OFF \
+	  -DUVS_CLI_OPTIMIZATION=-O0
 	cmake --build $(ASAN_BUILD) -j$(JOBS) --target $(ASAN_TARGETS)
 
 # The unit tests and the replayed corpora under ASan+UBSan, then a few whole CLI runs.

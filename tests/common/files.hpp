@@ -2,6 +2,7 @@
 #pragma once
 
 #include <stdlib.h>
+#include <unistd.h>
 
 #include <fstream>
 #include <sstream>
@@ -24,6 +25,16 @@ inline std::string TempDir(const std::string& prefix) {
   const char* d = mkdtemp(tmpl.data());
   EXPECT_NE(d, nullptr) << tmpl;
   return d ? d : "/tmp";
+}
+
+/// A new file /tmp/<prefix>XXXXXX holding text; its path.
+inline std::string WriteTempFile(const std::string& prefix, const std::string& text) {
+  std::string name = "/tmp/" + prefix + "XXXXXX";
+  const int fd = mkstemp(name.data());
+  EXPECT_GE(fd, 0) << name;
+  if (fd >= 0) close(fd);
+  std::ofstream(name) << text;
+  return name;
 }
 
 }  // namespace uvs

@@ -9,7 +9,7 @@
 namespace uvs {
 namespace {
 
-constexpr double kFdStep = 1e-6;  // rad; central differences, error ~h^2 + eps/h
+constexpr double kFdStepQ = 1e-6;  // rad; central differences, error ~h^2 + eps/h
 // Pixel derivatives are O(1e3) px/rad, so the central difference error is ~1e-6 px/rad.
 constexpr double kFdTolPx = 1e-5;
 
@@ -62,16 +62,16 @@ TEST(Law, InteractionMatrixAndDepthRateMatchFiniteDifferences) {
     dq << 0.3, -0.7, 1.1;
     const FeatureData<double> fd = PointsAt(s, q);
     const Image im = ProjectFeatures(s.robot, s.features, s.theta, q);
-    const Image ip = ProjectFeatures(s.robot, s.features, s.theta, q + kFdStep * dq);
-    const Image imm = ProjectFeatures(s.robot, s.features, s.theta, q - kFdStep * dq);
+    const Image ip = ProjectFeatures(s.robot, s.features, s.theta, q + kFdStepQ * dq);
+    const Image imm = ProjectFeatures(s.robot, s.features, s.theta, q - kFdStepQ * dq);
     for (int i = 0; i < s.features.p(); ++i) {
       const Vector2d xi = im.xi.segment<2>(2 * i);
       const Mat2N<double> D = InteractionMatrix(s.theta, xi, fd.J[i]);
-      const Vector2d xidot = (ip.xi.segment<2>(2 * i) - imm.xi.segment<2>(2 * i)) / (2 * kFdStep);
+      const Vector2d xidot = (ip.xi.segment<2>(2 * i) - imm.xi.segment<2>(2 * i)) / (2 * kFdStepQ);
       // z_i xi-dot_i = D_i q-dot (spec §5)
       EXPECT_LT((im.z(i) * xidot - D * dq).norm(), kFdTolPx * im.z(i)) << "point " << i;
       // z-dot_i = m3-bar^T J_i q-dot
-      const double zdot = (ip.z(i) - imm.z(i)) / (2 * kFdStep);
+      const double zdot = (ip.z(i) - imm.z(i)) / (2 * kFdStepQ);
       EXPECT_NEAR(zdot, s.theta.segment<3>(8).dot(fd.J[i] * dq), 1e-8);
     }
   }

@@ -10,18 +10,10 @@
 
 #include "identify/log_io.hpp"
 #include "io/errors.hpp"
+#include "tests/common/files.hpp"
 
 namespace uvs {
 namespace {
-
-std::string WriteTemp(const std::string& text) {
-  char name[] = "/tmp/uvs_log_XXXXXX";
-  const int fd = mkstemp(name);
-  EXPECT_GE(fd, 0);
-  close(fd);
-  std::ofstream(name) << text;
-  return name;
-}
 
 // n = 1 joint, p = 1 point (the reader does not care whether that identifies anything).
 const char* kHeader = "t,q1,u1,v1,extra\n";
@@ -42,7 +34,7 @@ struct BadLog {
 
 TEST(Log, ReadsGoodRowsAndIgnoresOtherColumns) {
   LogReadReport rep;
-  const IdentificationData d = ReadIdentificationLog(WriteTemp(Good(10)), 1, 1, {}, &rep);
+  const IdentificationData d = ReadIdentificationLog(WriteTempFile("uvs_log_", Good(10)), 1, 1, {}, &rep);
   EXPECT_EQ(d.size(), 10);
   EXPECT_EQ(rep.rows_read, 10);
   EXPECT_DOUBLE_EQ(d.q[3](0), 0.03);
@@ -62,7 +54,7 @@ TEST(Log, BadLogsNameTheLine) {
   };
   for (const BadLog& c : cases) {
     try {
-      ReadIdentificationLog(WriteTemp(c.text), 1, 1, {}, nullptr);
+      ReadIdentificationLog(WriteTempFile("uvs_log_", c.text), 1, 1, {}, nullptr);
       ADD_FAILURE() << c.name << ": accepted";
     } catch (const InputError& e) {
       EXPECT_EQ(e.line(), c.line) << c.name << ": " << e.what();
@@ -82,7 +74,7 @@ TEST(Log, SkipBadRowsCountsAndListsThem) {
   LogReadOptions o;
   o.skip_bad_rows = true;
   LogReadReport rep;
-  const IdentificationData d = ReadIdentificationLog(WriteTemp(text), 1, 1, o, &rep);
+  const IdentificationData d = ReadIdentificationLog(WriteTempFile("uvs_log_", text), 1, 1, o, &rep);
   EXPECT_EQ(d.size(), 4);
   ASSERT_EQ(rep.skipped.size(), 2u);
   EXPECT_EQ(rep.skipped[0].rfind("line 5:", 0), 0u) << rep.skipped[0];
@@ -96,8 +88,8 @@ TEST(Log, DelimiterReadsSemicolonLogs) {
     if (c == ',') c = ';';
   LogReadOptions o;
   o.delimiter = ';';
-  const IdentificationData d = ReadIdentificationLog(WriteTemp(text), 1, 1, o, nullptr);
-  const IdentificationData comma = ReadIdentificationLog(WriteTemp(Good(5)), 1, 1, {}, nullptr);
+  const IdentificationData d = ReadIdentificationLog(WriteTempFile("uvs_log_", text), 1, 1, o, nullptr);
+  const IdentificationData comma = ReadIdentificationLog(WriteTempFile("uvs_log_", Good(5)), 1, 1, {}, nullptr);
   ASSERT_EQ(d.size(), comma.size());
   for (int k = 0; k < d.size(); ++k) {
     EXPECT_EQ(d.t[k], comma.t[k]);
@@ -105,28 +97,28 @@ TEST(Log, DelimiterReadsSemicolonLogs) {
     EXPECT_EQ(d.pixels[k], comma.pixels[k]);
   }
   try {
-    ReadIdentificationLog(WriteTemp("t;q1;u1;v1\n0;0,5;300;200\n"), 1, 1, o, nullptr);
+    ReadIdentificationLog(WriteTempFile("uvs_log_", "t;q1;u1;v1\n0;0,5;300;200\n"), 1, 1, o, nullptr);
     ADD_FAILURE() << "a decimal comma accepted";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("decimal comma"), std::string::npos) << e.what();
   }
   // Without the option the header is one column: the message names the missing one.
-  EXPECT_THROW(ReadIdentificationLog(WriteTemp(text), 1, 1, {}, nullptr), InputError);
+  EXPECT_THROW(ReadIdentificationLog(WriteTempFile("uvs_log_", text), 1, 1, {}, nullptr), InputError);
 }
 
 TEST(Log, SubsamplingAndWindow) {
   LogReadOptions o;
   o.every = 3;
-  EXPECT_EQ(ReadIdentificationLog(WriteTemp(Good(10)), 1, 1, o, nullptr).size(), 4);  // rows 0,3,6,9
+  EXPECT_EQ(ReadIdentificationLog(WriteTempFile("uvs_log_", Good(10)), 1, 1, o, nullptr).size(), 4);  // rows 0,3,6,9
   o.every = 1;
   o.max_samples = 5;
-  const IdentificationData d = ReadIdentificationLog(WriteTemp(Good(100)), 1, 1, o, nullptr);
+  const IdentificationData d = ReadIdentificationLog(WriteTempFile("uvs_log_", Good(100)), 1, 1, o, nullptr);
   EXPECT_EQ(d.size(), 5);
   EXPECT_GT(d.t.back(), 7.0);  // spread over the whole log, not the first five
   o.max_samples = 0;
   o.t_min = 0.25;
   o.t_max = 0.55;
-  EXPECT_EQ(ReadIdentificationLog(WriteTemp(Good(10)), 1, 1, o, nullptr).size(), 3);  // 0.3 0.4 0.5
+  EXPECT_EQ(ReadIdentificationLog(WriteTempFile("uvs_log_", Good(10)), 1, 1, o, nullptr).size(), 3);  // 0.3 0.4 0.5
 }
 
 // Issue 14: a trajectory with measured pixels (mu, mv) is identified from them, not from the
@@ -138,7 +130,7 @@ TEST(Log, MeasuredPixelColumnsAreReadWhenPresent) {
       "0.1,0.2,310,210,,\n"
       "0.2,0.3,320,220,322,219\n";
   LogReadReport rep;
-  const IdentificationData d = ReadIdentificationLog(WriteTemp(text), 1, 1, LogReadOptions{}, &rep);
+  const IdentificationData d = ReadIdentificationLog(WriteTempFile("uvs_log_", text), 1, 1, LogReadOptions{}, &rep);
   EXPECT_EQ(rep.pixel_columns, "mu,mv");
   ASSERT_EQ(d.size(), 2);
   EXPECT_EQ(rep.rows_without_image, 1);
@@ -146,7 +138,7 @@ TEST(Log, MeasuredPixelColumnsAreReadWhenPresent) {
   EXPECT_EQ(d.pixels[1](1), 219.0);
   LogReadOptions o;
   ParsePixelColumns("u,v", "test", &o.pixel_u, &o.pixel_v);
-  const IdentificationData t = ReadIdentificationLog(WriteTemp(text), 1, 1, o, &rep);
+  const IdentificationData t = ReadIdentificationLog(WriteTempFile("uvs_log_", text), 1, 1, o, &rep);
   EXPECT_EQ(rep.pixel_columns, "u,v");
   ASSERT_EQ(t.size(), 3);
   EXPECT_EQ(t.pixels[0](0), 300.0);
@@ -159,14 +151,14 @@ TEST(Log, PixelColumnsOptionIsCheckedAndNamesTheMissingColumn) {
   LogReadOptions o;
   ParsePixelColumns("du,dv", "test", &o.pixel_u, &o.pixel_v);
   try {
-    ReadIdentificationLog(WriteTemp(Good(3)), 1, 1, o, nullptr);
+    ReadIdentificationLog(WriteTempFile("uvs_log_", Good(3)), 1, 1, o, nullptr);
     FAIL() << "no error";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("'du1'"), std::string::npos) << e.what();
   }
   // A half-measured row (one pixel of the pair empty) is an error, not "no image".
   const std::string half = "t,q1,mu1,mv1\n0,0.1,300,\n";
-  EXPECT_THROW(ReadIdentificationLog(WriteTemp(half), 1, 1, LogReadOptions{}, nullptr), InputError);
+  EXPECT_THROW(ReadIdentificationLog(WriteTempFile("uvs_log_", half), 1, 1, LogReadOptions{}, nullptr), InputError);
 }
 
 // "457.43\0garbage" read as 457.43, a lone "\0" as 0 (from tests/io/test_input_limits.cpp, where
@@ -174,7 +166,7 @@ TEST(Log, PixelColumnsOptionIsCheckedAndNamesTheMissingColumn) {
 TEST(Log, NulBytesInFieldsAreRejected) {
   for (const std::string& field : {std::string("457.43\0garbage", 14), std::string("\0", 1)}) {
     LogReadReport rep;
-    const std::string log = WriteTemp("t,q1,u1,v1\n0,1," + field + ",2\n");
+    const std::string log = WriteTempFile("uvs_log_", "t,q1,u1,v1\n0,1," + field + ",2\n");
     try {
       ReadIdentificationLog(log, 1, 1, LogReadOptions{}, &rep);
       ADD_FAILURE() << "a NUL byte was accepted in a log";

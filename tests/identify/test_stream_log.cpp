@@ -8,18 +8,10 @@
 
 #include "identify/stream_log_io.hpp"
 #include "io/errors.hpp"
+#include "tests/common/files.hpp"
 
 namespace uvs {
 namespace {
-
-std::string WriteTemp(const std::string& text) {
-  char name[] = "/tmp/uvs_stream_XXXXXX";
-  const int fd = mkstemp(name);
-  EXPECT_GE(fd, 0);
-  close(fd);
-  std::ofstream(name) << text;
-  return name;
-}
 
 // The InputError a read throws (fails the test when none).
 template <class F> InputError ErrorOf(F read) {
@@ -48,8 +40,8 @@ const char* kRosJoints =
 
 TEST(StreamLog, RosJointStatesReadAsThePlainLogWithJointsOrderedByName) {
   StreamReadReport plain_rep, ros_rep;
-  const JointStream plain = ReadJointLog(WriteTemp(kPlainJoints), 2, {}, &plain_rep);
-  const JointStream ros = ReadJointLog(WriteTemp(kRosJoints), 2, {"shoulder", "elbow"}, &ros_rep);
+  const JointStream plain = ReadJointLog(WriteTempFile("uvs_stream_", kPlainJoints), 2, {}, &plain_rep);
+  const JointStream ros = ReadJointLog(WriteTempFile("uvs_stream_", kRosJoints), 2, {"shoulder", "elbow"}, &ros_rep);
   EXPECT_EQ(plain_rep.flavour, "plain (t, q1..q2)");
   EXPECT_EQ(ros_rep.flavour, "ROS joint_states (time from field.header.stamp)");
   EXPECT_TRUE(ros_rep.warnings.empty());
@@ -67,13 +59,13 @@ TEST(StreamLog, RosJointStatesWithoutStampOrNames) {
       "1000000000,j1,0.5\n"
       "1002000000,j1,0.6\n";
   StreamReadReport rep;
-  const JointStream js = ReadJointLog(WriteTemp(text), 1, {}, &rep);
+  const JointStream js = ReadJointLog(WriteTempFile("uvs_stream_", text), 1, {}, &rep);
   EXPECT_EQ(rep.time_column, "%time");
   ASSERT_EQ(rep.warnings.size(), 2u);
   EXPECT_NE(rep.warnings[0].find("receipt time"), std::string::npos);
   EXPECT_NEAR(js.t[1] - js.t[0], 2e-3, 1e-9);
   // A name that is not in a row: an error naming the line.
-  const std::string path = WriteTemp(kRosJoints);
+  const std::string path = WriteTempFile("uvs_stream_", kRosJoints);
   const InputError e = ErrorOf([&] { ReadJointLog(path, 2, {"shoulder", "wrist"}, nullptr); });
   EXPECT_EQ(e.line(), 2);
   EXPECT_EQ(e.key(), "field.name*");
@@ -90,8 +82,8 @@ TEST(StreamLog, PixelsPlainAndRosAgreeAndAnEmptyPairIsMissing) {
       "7,0,100,200,300,400\n"
       "9,500000000,,,310,410\n";
   StreamReadReport rp, rr;
-  const ImageStream a = ReadPixelLog(WriteTemp(plain), 2, "", "", &rp);
-  const ImageStream b = ReadPixelLog(WriteTemp(ros), 2, "", "", &rr);
+  const ImageStream a = ReadPixelLog(WriteTempFile("uvs_stream_", plain), 2, "", "", &rp);
+  const ImageStream b = ReadPixelLog(WriteTempFile("uvs_stream_", ros), 2, "", "", &rr);
   EXPECT_EQ(rr.time_column, "field.header.stamp");
   ASSERT_EQ(a.t.size(), 2u);
   EXPECT_EQ(a.t, b.t);
@@ -103,7 +95,7 @@ TEST(StreamLog, PixelsPlainAndRosAgreeAndAnEmptyPairIsMissing) {
 
 TEST(StreamLog, BadLogsNameFileLineAndColumn) {
   {  // time not increasing
-    const std::string path = WriteTemp("t,q1\n0,1\n0.1,1\n0.1,1\n");
+    const std::string path = WriteTempFile("uvs_stream_", "t,q1\n0,1\n0.1,1\n0.1,1\n");
     const InputError e = ErrorOf([&] { ReadJointLog(path, 1, {}, nullptr); });
     EXPECT_EQ(e.file(), path);
     EXPECT_EQ(e.line(), 4);
@@ -111,19 +103,19 @@ TEST(StreamLog, BadLogsNameFileLineAndColumn) {
     EXPECT_NE(e.expected().find("strictly increasing"), std::string::npos);
   }
   {  // half-empty pixel pair
-    const std::string path = WriteTemp("t,u1,v1\n0,1,2\n0.1,5,\n");
+    const std::string path = WriteTempFile("uvs_stream_", "t,u1,v1\n0,1,2\n0.1,5,\n");
     const InputError e = ErrorOf([&] { ReadPixelLog(path, 1, "", "", nullptr); });
     EXPECT_EQ(e.line(), 3);
     EXPECT_EQ(e.key(), "v1");
   }
   {  // a non-unit quaternion
-    const std::string path = WriteTemp("t,x,y,z,qx,qy,qz,qw\n0,0,0,0,0,0,0,1\n0.1,0,0,0,0,0,0.01,1\n");
+    const std::string path = WriteTempFile("uvs_stream_", "t,x,y,z,qx,qy,qz,qw\n0,0,0,0,0,0,0,1\n0.1,0,0,0,0,0,0.01,1\n");
     const InputError e = ErrorOf([&] { ReadPoseLog(path, nullptr); });
     EXPECT_EQ(e.line(), 3);
     EXPECT_EQ(e.key(), "qx,qy,qz,qw");
   }
   {  // no overlap in time with the joints
-    const std::string path = WriteTemp("t,u1,v1\n10,1,2\n11,1,2\n");
+    const std::string path = WriteTempFile("uvs_stream_", "t,u1,v1\n10,1,2\n11,1,2\n");
     const ImageStream im = ReadPixelLog(path, 1, "", "", nullptr);
     const InputError e = ErrorOf([&] { CheckTimeOverlap(path, im, 0.0, 5.0, 0.0, 0.3); });
     EXPECT_EQ(e.file(), path);
@@ -132,13 +124,13 @@ TEST(StreamLog, BadLogsNameFileLineAndColumn) {
     EXPECT_NO_THROW(CheckTimeOverlap(path, im, 0.0, 10.0, 0.0, 0.3));
   }
   {  // a missing joint column
-    const std::string path = WriteTemp("t,q1\n0,1\n0.1,1\n");
+    const std::string path = WriteTempFile("uvs_stream_", "t,q1\n0,1\n0.1,1\n");
     const InputError e = ErrorOf([&] { ReadJointLog(path, 2, {}, nullptr); });
     EXPECT_EQ(e.line(), 1);
     EXPECT_EQ(e.key(), "q2");
   }
   {  // ROS positions but not as many as the robot's joints, and no names to choose
-    const std::string path = WriteTemp("field.header.stamp,field.name0,field.position0\n0,a,1\n1,a,2\n");
+    const std::string path = WriteTempFile("uvs_stream_", "field.header.stamp,field.name0,field.position0\n0,a,1\n1,a,2\n");
     EXPECT_THROW(ReadJointLog(path, 2, {}, nullptr), InputError);
   }
 }
@@ -146,7 +138,7 @@ TEST(StreamLog, BadLogsNameFileLineAndColumn) {
 TEST(StreamLog, PosesAreReadWithUnitQuaternions) {
   StreamReadReport rep;
   const PoseStream ps =
-      ReadPoseLog(WriteTemp("t,x,y,z,qx,qy,qz,qw\n0,1,2,3,0,0,0,1\n0.1,1,2,3,0,0,0.70710678118,0.70710678118\n"), &rep);
+      ReadPoseLog(WriteTempFile("uvs_stream_", "t,x,y,z,qx,qy,qz,qw\n0,1,2,3,0,0,0,1\n0.1,1,2,3,0,0,0.70710678118,0.70710678118\n"), &rep);
   ASSERT_EQ(ps.t.size(), 2u);
   EXPECT_EQ(ps.position[0], Vector3d(1, 2, 3));
   EXPECT_NEAR(ps.orientation[1].norm(), 1.0, 1e-15);

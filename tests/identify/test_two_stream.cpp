@@ -12,7 +12,7 @@
 namespace uvs {
 namespace {
 
-struct Rig {
+struct StreamRig {
   RobotModel robot;
   Features features;
   Intrinsics K{800, 900, 300, 400, 0};
@@ -23,8 +23,8 @@ struct Rig {
 };
 
 // The 3-DOF arm with three points, a camera 2.5 m away looking at the tool (as test_identify).
-Rig Akb() {
-  Rig s;
+StreamRig StreamAkb() {
+  StreamRig s;
   EXPECT_TRUE(MakeRobotPreset("puma560-akb-3dof", &s.robot));
   s.features.points = {Vector3d(-0.0056, -0.0222, 0.0087), Vector3d(-0.0011, 0.0227, -0.0274),
                        Vector3d(0.0083, -0.0056, 0.0585)};
@@ -42,7 +42,7 @@ Rig Akb() {
 
 // q(t): a sine per joint, amplitudes amp (1, 0.8, 0.6) rad at rate x (0.9, 1.3, 1.7) rad/s:
 // amp = 0.5, rate 1 moves the joints at up to 0.45 .. 0.5 rad/s.
-Eigen::VectorXd Motion(const Rig& s, double t, double amp, double rate) {
+Eigen::VectorXd Motion(const StreamRig& s, double t, double amp, double rate) {
   Eigen::VectorXd q = s.q0;
   const double a[3] = {1.0, 0.8, 0.6}, w[3] = {0.9, 1.3, 1.7}, phase[3] = {0.0, 1.1, 2.3};
   for (int i = 0; i < 3; ++i) q(i) += amp * a[i] * std::sin(rate * w[i] * t + phase[i]);
@@ -55,7 +55,7 @@ struct Streams {
   int dropped = 0;
 };
 
-Streams MakeStreams(const Rig& s, double duration, double joint_rate, double camera_rate, double latency,
+Streams MakeStreams(const StreamRig& s, double duration, double joint_rate, double camera_rate, double latency,
                     double sigma, double drop, double amp, double rate, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> g(0.0, 1.0);
@@ -99,7 +99,7 @@ TwoStreamResult Identified(const TwoStreamOptions& o, const PointTrack& track, c
 }
 
 TEST(TwoStream, LatencyIsRecoveredJointlyWithTheCamera) {
-  const Rig s = Akb();
+  const StreamRig s = StreamAkb();
   constexpr double kLatency = 0.043;  // s, between joint samples on purpose
   const Streams st = MakeStreams(s, 10.0, 1000.0, 30.0, kLatency, 0.5, 0.05, 0.5, 1.0, 7);
   const JointTrack track(s.robot, s.features, st.joints, Interpolation::kCubic);
@@ -135,7 +135,7 @@ TEST(TwoStream, LatencyIsRecoveredJointlyWithTheCamera) {
 }
 
 TEST(TwoStream, CubicInterpolationBeatsLinearOnFastMotion) {
-  const Rig s = Akb();
+  const StreamRig s = StreamAkb();
   // 100 Hz joints, up to about 3 rad/s, no noise: only the interpolation errs.
   const Streams st = MakeStreams(s, 4.0, 100.0, 30.0, 0.0337, 0.0, 0.0, 0.3, 8.0, 3);
   TwoStreamOptions o;
@@ -176,7 +176,7 @@ TEST(TwoStream, InterpolatorsAreExactWhereTheyShouldBe) {
 }
 
 TEST(TwoStream, PosesGiveTheSameCameraAsJoints) {
-  const Rig s = Akb();
+  const StreamRig s = StreamAkb();
   const Streams st = MakeStreams(s, 6.0, 1000.0, 25.0, 0.0, 0.0, 0.0, 0.5, 1.0, 5);  // images on joint samples
   PoseStream ps;
   for (std::size_t k = 0; k < st.joints.t.size(); ++k) {
@@ -211,7 +211,7 @@ TEST(TwoStream, PosesGiveTheSameCameraAsJoints) {
 TEST(TwoStream, FlatCostInTheLatencyIsNotIdentifiableButThetaIs) {
   // The arm rests at 12 poses; between rests a 50 ms move. Images only well inside the rests:
   // any latency in 0..0.3 s sees the same pose.
-  const Rig s = Akb();
+  const StreamRig s = StreamAkb();
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-0.4, 0.4);
   std::vector<Eigen::VectorXd> rest;
@@ -242,7 +242,7 @@ TEST(TwoStream, FlatCostInTheLatencyIsNotIdentifiableButThetaIs) {
 }
 
 TEST(TwoStream, ImagesOutsideTheSpanOrInAGapAreSkippedAndCounted) {
-  const Rig s = Akb();
+  const StreamRig s = StreamAkb();
   Streams st = MakeStreams(s, 5.0, 1000.0, 30.0, 0.0, 0.0, 0.0, 0.5, 1.0, 2);
   // A 0.19 s hole in the joint stream (2.005 .. 2.195 s), and image stamps after its end.
   JointStream holed;
