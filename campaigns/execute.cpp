@@ -35,9 +35,42 @@ long EnvLong(const char* name) {
 #ifdef UVS_HAVE_MPI
 constexpr int kTagResult = 17;
 
-void SendText(const std::string& text, int to, int tag) {
-  MPI_Send(text.data(), static_cast<int>(text.size()), MPI_CHAR, to, tag, MPI_COMM_WORLD);
-}
+// Texts for another rank, sent without waiting. A blocking MPI_Send, even of a 300-byte row,
+// returns here only once the receiver's progress engine has taken it (Open MPI 4.1, ob1 over
+// vader: ~1.2 ms each while rank 0 polls every 2 ms, spinning the sender's main thread: 0.5 s
+// of a core in a 1000-run campaign on 2 ranks, 5 % of the campaign). Each text lives in the
+// box until its send completed; Flush() waits for all. Main thread only (MPI_THREAD_FUNNELED).
+class Outbox {
+ public:
+  Outbox() = default;
+  Outbox(const Outbox&) = delete;
+  Outbox& operator=(const Outbox&) = delete;
+  ~Outbox() { Flush(); }
+  void Send(std::string text, int to, int tag) {
+    // std::deque keeps its elements in place as it grows and shrinks at the ends, so the
+    // buffer handed to MPI_Isend stays valid until the send completes.
+    pending_.emplace_back(std::move(text), MPI_REQUEST_NULL);
+    auto& [t, request] = pending_.back();
+    MPI_Isend(t.data(), static_cast<int>(t.size()), MPI_CHAR, to, tag, MPI_COMM_WORLD, &request);
+    Reap();
+  }
+  /// Drops the texts whose sends completed (in order: sends to one rank complete in order).
+  void Reap() {
+    while (!pending_.empty()) {
+      int done = 0;
+      MPI_Test(&pending_.front().second, &done, MPI_STATUS_IGNORE);
+      if (!done) return;
+      pending_.pop_front();
+    }
+  }
+  void Flush() {
+    for (auto& p : pending_) MPI_Wait(&p.second, MPI_STATUS_IGNORE);
+    pending_.clear();
+  }
+
+ private:
+  std::deque<std::pair<std::string, MPI_Request>> pending_;
+};
 std::string ReceiveText(const MPI_Status& probed) {
   int count = 0;
   MPI_Get_count(&probed, MPI_CHAR, &count);
@@ -106,6 +139,15 @@ void StartCluster(int* argc, char*** argv) {
   g_started = true;
 #ifdef UVS_HAVE_MPI
   if (!LaunchedAsRanks()) return;
+  // Ranks all on one node (Open MPI's mpirun says so): ob1 over shared memory (vader) is a
+  // complete transport there, while Open MPI's default selection first probes the high-speed
+  // fabrics (pml cm's libfabric and PSM2 transports, pml ucx): 0.2 s of every start measured on
+  // this project's machine, 0.38 s -> 0.17 s for MPI_Init + MPI_Finalize, a third of what 2
+  // ranks added to a 6 s campaign. Only where OMPI_MCA_pml is unset: a user's choice (the
+  // variable, or mpirun's --mca pml, which sets it for the ranks) stands, and across nodes
+  // Open MPI chooses.
+  const long size = EnvLong("OMPI_COMM_WORLD_SIZE");
+  if (size > 1 && EnvLong("OMPI_COMM_WORLD_LOCAL_SIZE") == size) setenv("OMPI_MCA_pml", "ob1", /*overwrite=*/0);
   int provided = 0;
   MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);  // only the calling thread talks MPI
   MPI_Comm_rank(MPI_COMM_WORLD, &g_cluster.rank);
@@ -175,6 +217,7 @@ void Execute(const std::vector<long>& items, int threads, const std::function<st
   std::size_t taken = items.size();
 #ifdef UVS_HAVE_MPI
   std::unique_ptr<SharedCounter> counter;
+  Outbox outbox;  // the results of a rank other than 0, on their way to rank 0
   if (c.size > 1) {
     counter = std::make_unique<SharedCounter>(c.rank);
     exhausted = false;
@@ -254,7 +297,7 @@ void Execute(const std::vector<long>& items, int threads, const std::function<st
         ++handled;
         if (c.rank == 0) done(id, r);
 #ifdef UVS_HAVE_MPI
-        else SendText(Pack(id, r), 0, kTagResult);
+        else outbox.Send(Pack(id, r), 0, kTagResult);
 #endif
       }
 #ifdef UVS_HAVE_MPI

@@ -280,5 +280,24 @@ TEST_F(CampaignCli, TuneSamplesGiveTheSameEvaluationsOverThreadsAndRanks) {
 #endif
 }
 
+#ifdef UVS_MPIEXEC
+// Ranks of one node ask Open MPI for ob1 (shared memory) instead of its default selection,
+// which first opens the fabric transports (pml cm, ucx): 0.2 s of every start (execute.cpp).
+// A user's choice, mpirun --mca pml, stands. Read from Open MPI's own selection log
+// (pml_base_verbose; its "found loaded component NAME" lines name what was opened).
+TEST(CampaignMpi, RanksOfOneNodeUseSharedMemoryUnlessTheUserChoseAPml) {
+  const std::string d = TempDir("uvs_campaign_pml_");
+  const std::string mpirun = std::string(UVS_MPIEXEC) + " --allow-run-as-root --oversubscribe -np 2 --mca pml_base_verbose 10 ";
+  const std::string args = "campaign --preset thesis-sim2 --runs 2 --threads 1 --force -o " + d;
+  const CommandResult ours = RunUvs(args + "/default", mpirun);
+  ASSERT_EQ(ours.code, 0) << ours.err;
+  EXPECT_NE(ours.err.find("component ob1 selected"), std::string::npos) << ours.err;
+  EXPECT_EQ(ours.err.find("found loaded component cm"), std::string::npos) << ours.err;
+  const CommandResult users = RunUvs(args + "/chosen", mpirun + "--mca pml ob1,cm ");
+  ASSERT_EQ(users.code, 0) << users.err;
+  EXPECT_NE(users.err.find("found loaded component cm"), std::string::npos) << users.err;
+}
+#endif
+
 }  // namespace
 }  // namespace uvs
