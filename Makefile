@@ -11,11 +11,17 @@ DEMO  ?= results/demo
 # bounds; every UBSan report is fatal. The CLI's own sources at -O0 (UVS_CLI_OPTIMIZATION,
 # CMakeLists.txt says why).
 ASAN_BUILD   ?= build-asan
-SAN_FLAGS    := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+# Two UBSan checks are left out, each 8-9 % of the tree's build (measured on sim/jacobian.cpp:
+# 48 s -> 39.5 s without both) for little the tree would not catch otherwise: alignment (Eigen's
+# own assertion, on here, checks the aligned fixed-size objects; x86-64 loads the rest) and
+# pointer-overflow (arithmetic that wraps the address space: an access through such a pointer
+# lands outside every object, where ASan or the MMU stops it).
+SAN_FLAGS    := -fsanitize=address,undefined -fno-sanitize=alignment,pointer-overflow \
+                -fno-sanitize-recover=undefined -fno-omit-frame-pointer
 FUZZ_SECONDS ?= 60
 FUZZ_TIMEOUT ?= 10
 FUZZ_RSS_MB  ?= 2048
-FUZZ_TARGETS ?= scenario log trajectory evaluations report_json
+FUZZ_TARGETS ?= scenario log stream_log trajectory evaluations report_json
 # ASan+UBSan test runs: the sanitizer tests skip what is too slow under ASan (README).
 # Within CI's budget the sanitizer tree builds the libraries, the uvs executable, the fuzz and
 # replay targets and the light unit tests; the integrator-heavy suites (sim, verify, tune,

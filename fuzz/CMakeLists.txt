@@ -7,9 +7,10 @@ add_compile_options($<$<CONFIG:Release>:-O1>)
 #   replay_NAME  with fuzz/replay_main.cpp (any other build with the tests): ctest feeds it the
 #                seed corpus fuzz/corpus/NAME and the crash corpus fuzz/regressions/NAME
 #                (not their known/ subfolders: inputs of bugs fixed on other branches).
-set(UVS_FUZZ_TARGETS scenario log trajectory evaluations report_json)
+set(UVS_FUZZ_TARGETS scenario log stream_log trajectory evaluations report_json)
 set(UVS_FUZZ_LIBS_scenario uvs_io)
 set(UVS_FUZZ_LIBS_log uvs_identify uvs_io)
+set(UVS_FUZZ_LIBS_stream_log uvs_identify uvs_io)
 set(UVS_FUZZ_LIBS_trajectory uvs_reports uvs_verify uvs_identify uvs_sim uvs_io)
 set(UVS_FUZZ_LIBS_evaluations uvs_reports uvs_tune uvs_io)
 set(UVS_FUZZ_LIBS_report_json uvs_reports uvs_io)
