@@ -54,7 +54,8 @@ class Outbox {
     MPI_Isend(t.data(), static_cast<int>(t.size()), MPI_CHAR, to, tag, MPI_COMM_WORLD, &request);
     Reap();
   }
-  /// Drops the texts whose sends completed (in order: sends to one rank complete in order).
+  /// Drops the texts of completed sends, oldest first, up to the first one still under way
+  /// (only memory waits on it: Flush() completes them all).
   void Reap() {
     while (!pending_.empty()) {
       int done = 0;
