@@ -33,7 +33,7 @@ inline std::string WriteTempFile(const std::string& prefix, const std::string& t
   const int fd = mkstemp(name.data());
   EXPECT_GE(fd, 0) << name;
   if (fd >= 0) close(fd);
-  std::ofstream(name) << text;
+  std::ofstream(name, std::ios::binary) << text;  // as given, NUL bytes too
   return name;
 }
 

@@ -14,6 +14,7 @@
 #include "io/csv_io.hpp"
 #include "io/errors.hpp"
 #include "io/scenario_io.hpp"
+#include "tests/common/files.hpp"
 
 namespace uvs {
 namespace {
@@ -194,18 +195,9 @@ TEST(InputLimits, LongValuesAreCutInMessages) {
   EXPECT_NE(err.find("\xE2\x80\xA6"), std::string::npos) << err;
 }
 
-std::string WriteTemp(const std::string& text) {
-  char name[] = "/tmp/uvs_limits_XXXXXX";
-  const int fd = mkstemp(name);
-  EXPECT_GE(fd, 0);
-  close(fd);
-  std::ofstream(name, std::ios::binary) << text;
-  return name;
-}
-
 TEST(CsvRead, EveryRowHasTheHeadersFieldCount) {
   // A cut last row ("80.01,1.6") was read past its end by identify --compare, verify, report.
-  const std::string path = WriteTemp("t,q1,q2\n0,1,2\n0.1,1,2\n80.01,1.6\n");
+  const std::string path = WriteTempFile("uvs_limits_", "t,q1,q2\n0,1,2\n0.1,1,2\n80.01,1.6\n");
   try {
     ReadCsvFile(path);
     ADD_FAILURE() << "a short row was accepted";
@@ -213,9 +205,9 @@ TEST(CsvRead, EveryRowHasTheHeadersFieldCount) {
     EXPECT_EQ(e.line(), 4) << e.what();
     EXPECT_NE(std::string(e.what()).find("3 fields"), std::string::npos) << e.what();
   }
-  const std::string longer = WriteTemp("t,q1\n0,1\n0.1,1,2\n");
+  const std::string longer = WriteTempFile("uvs_limits_", "t,q1\n0,1\n0.1,1,2\n");
   EXPECT_THROW(ReadCsvFile(longer), InputError);
-  const CsvTable t = ReadCsvFile(WriteTemp("t,q1\n0,1\n0.1,\n"));  // an empty last field is NaN, not short
+  const CsvTable t = ReadCsvFile(WriteTempFile("uvs_limits_", "t,q1\n0,1\n0.1,\n"));  // an empty last field is NaN, not short
   ASSERT_EQ(t.rows.size(), 2u);
   EXPECT_TRUE(std::isnan(t.rows[1][1]));
   std::remove(path.c_str());
@@ -225,7 +217,7 @@ TEST(CsvRead, EveryRowHasTheHeadersFieldCount) {
 TEST(CsvRead, NulBytesInFieldsAreRejected) {
   // "457.43\0garbage" read as 457.43, a lone "\0" as 0.
   for (const std::string& field : {std::string("457.43\0garbage", 14), std::string("\0", 1)}) {
-    const std::string path = WriteTemp("t,u1\n0," + field + "\n");
+    const std::string path = WriteTempFile("uvs_limits_", "t,u1\n0," + field + "\n");
     try {
       ReadCsvFile(path);
       ADD_FAILURE() << "a NUL byte was accepted";
