@@ -1,10 +1,7 @@
 // Logged data for `uvs identify`: every bad-log case names its line; --skip-bad-rows
 // counts and lists them; subsampling and the time window.
 #include <cstdio>
-#include <fstream>
 #include <string>
-
-#include <unistd.h>
 
 #include <gtest/gtest.h>
 

@@ -1,8 +1,5 @@
 // The two-stream log readers (issue 18): plain and ROS flavours read to the same streams,
 // joints reordered by name, and every bad log an InputError naming its file, line and column.
-#include <fstream>
-
-#include <unistd.h>
 
 #include <gtest/gtest.h>
 

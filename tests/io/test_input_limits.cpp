@@ -4,10 +4,7 @@
 // wrong length or with NUL bytes.
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
 #include <string>
-
-#include <unistd.h>
 
 #include <gtest/gtest.h>
 
